@@ -1,0 +1,53 @@
+# VLP testbed platform. `make help` lists the targets.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+.DEFAULT_GOAL := help
+.PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench clean
+
+help: ## Show this help
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk -F':.*?## ' '{printf "  \033[36m%-14s\033[0m %s\n", $$1, $$2}'
+
+$(VENV)/.installed: requirements.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+$(VENV)/.installed-dev: requirements-dev.txt $(VENV)/.installed
+	$(PY) -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+install: $(VENV)/.installed ## Create .venv and install the runtime requirements
+
+install-dev: $(VENV)/.installed-dev ## Also install the test and lint tools
+
+migrate: install ## Apply database migrations
+	$(PY) manage.py migrate --noinput
+
+demo: migrate ## Create the demo testbed and print the demo login
+	$(PY) manage.py seed_demo
+
+run: demo ## Run the platform on embedded defaults at http://$(HOST):$(PORT)
+	@echo "Serving the platform at http://$(HOST):$(PORT)  (API docs: /api/docs/, admin: /admin/)"
+	$(VENV)/bin/uvicorn vlp_site.asgi:application --host $(HOST) --port $(PORT) --lifespan off
+
+test: test-python test-firmware ## Run every test (Python on $$DATABASE_URL or SQLite, then the firmware checks)
+
+test-python: install-dev ## Run the Python test suite
+	$(PY) -m pytest
+
+test-firmware: ## Host tests, sweep, fuzzing and cross-build of the node firmware
+	@if [ -f firmware/Makefile ]; then $(MAKE) -C firmware check PYTHON=$(abspath $(PY)); else echo "firmware/ not present yet"; fi
+
+lint: install-dev ## Check style with ruff
+	$(VENV)/bin/ruff check .
+
+bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
+	$(PY) bench/api_bench.py
+
+clean: ## Remove the virtual environment, the local database and build output
+	rm -rf $(VENV) var firmware/build

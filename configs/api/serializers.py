@@ -1,0 +1,105 @@
+from rest_framework import serializers
+
+from configs.choices import Modulation, Parameter
+from configs.models import Configuration, NodeConfiguration
+from nodes.api.serializers import EUISerializerField, VisibleTestbedField
+
+
+class NodeConfigurationSerializer(serializers.ModelSerializer):
+    """One node's share of a configuration and where its delivery stands."""
+
+    dev_eui = serializers.CharField(source="node.dev_eui", read_only=True)
+    node = serializers.CharField(source="node.name", read_only=True)
+    configuration = serializers.IntegerField(source="configuration_id", read_only=True)
+    payload_hex = serializers.SerializerMethodField()
+    achieved_frequency_hz = serializers.FloatField(read_only=True, allow_null=True)
+    light = serializers.CharField(source="describe_light", read_only=True)
+
+    class Meta:
+        model = NodeConfiguration
+        fields = [
+            "id",
+            "configuration",
+            "position",
+            "dev_eui",
+            "node",
+            "modulation",
+            "frequency_hz",
+            "duty_cycle_pct",
+            "amplitude_pct",
+            "phase_deg",
+            "light",
+            "payload_hex",
+            "downlink_id",
+            "state",
+            "reason",
+            "achieved_frequency_hz",
+            "queued_at",
+            "published_at",
+            "sent_at",
+            "applied_at",
+            "failed_at",
+        ]
+        read_only_fields = fields
+
+    def get_payload_hex(self, obj) -> str:
+        return bytes(obj.payload).hex()
+
+
+class ConfigurationSerializer(serializers.ModelSerializer):
+    testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
+    node_configurations = NodeConfigurationSerializer(many=True, read_only=True)
+
+    class Meta:
+        model = Configuration
+        fields = [
+            "id",
+            "testbed",
+            "created_by",
+            "created_at",
+            "modulation",
+            "frequency_hz",
+            "duty_cycle_pct",
+            "amplitude_pct",
+            "phase_deg",
+            "step",
+            "node_order",
+            "allow_duplicates",
+            "note",
+            "node_configurations",
+        ]
+        read_only_fields = fields
+
+
+class ConfigurationRequestSerializer(serializers.Serializer):
+    """A request to light one node, or several in order with a step per parameter."""
+
+    testbed = VisibleTestbedField()
+    modulation = serializers.ChoiceField(choices=Modulation.choices)
+    nodes = serializers.ListField(
+        child=EUISerializerField(),
+        allow_empty=False,
+        max_length=1000,
+        help_text="DevEUIs, in the order the step is applied (node i gets base + i·step).",
+    )
+    frequency_hz = serializers.IntegerField(required=False, allow_null=True)
+    duty_cycle_pct = serializers.IntegerField(required=False, allow_null=True)
+    amplitude_pct = serializers.IntegerField(required=False, allow_null=True)
+    phase_deg = serializers.IntegerField(required=False, allow_null=True)
+    step = serializers.DictField(
+        child=serializers.IntegerField(),
+        required=False,
+        default=dict,
+        help_text=f"Increment per node of any of: {', '.join(Parameter.values)}.",
+    )
+    allow_duplicates = serializers.BooleanField(required=False, default=False)
+    note = serializers.CharField(required=False, allow_blank=True, default="", max_length=2000)
+
+    def validate_step(self, value):
+        unknown = sorted(set(value) - set(Parameter.values))
+        if unknown:
+            raise serializers.ValidationError(
+                f"Unknown parameter(s) {', '.join(unknown)}; use {', '.join(Parameter.values)}."
+            )
+        return value

@@ -1,0 +1,84 @@
+from django.core.exceptions import ValidationError
+from django.db.models import Prefetch
+from django.http import Http404
+from django.shortcuts import get_object_or_404
+from drf_spectacular.utils import extend_schema
+from rest_framework import generics, mixins, status, viewsets
+from rest_framework.exceptions import PermissionDenied
+from rest_framework.response import Response
+
+from configs import services
+from configs.api.filters import ConfigurationFilter, NodeConfigurationFilter
+from configs.api.serializers import (
+    ConfigurationRequestSerializer,
+    ConfigurationSerializer,
+    NodeConfigurationSerializer,
+)
+from configs.models import Configuration, NodeConfiguration
+from nodes.access import has_role, visible_testbeds
+from nodes.api.permissions import TestbedRolePermission
+from nodes.choices import Role
+from nodes.eui import normalize_eui
+from nodes.models import Node
+
+
+class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSet):
+    """Light configurations of your testbeds, newest first; operators create them."""
+
+    serializer_class = ConfigurationSerializer
+    permission_classes = [TestbedRolePermission]
+    write_role = Role.OPERATOR
+    filterset_class = ConfigurationFilter
+    ordering_fields = ["created_at"]
+
+    def get_queryset(self):
+        rows = NodeConfiguration.objects.select_related("node").order_by("position", "pk")
+        return (
+            Configuration.objects.filter(testbed__in=visible_testbeds(self.request.user))
+            .select_related("testbed", "created_by")
+            .prefetch_related(Prefetch("node_configurations", queryset=rows))
+            .order_by("-created_at", "-pk")
+        )
+
+    @extend_schema(request=ConfigurationRequestSerializer, responses={201: ConfigurationSerializer})
+    def create(self, request, *args, **kwargs):
+        incoming = ConfigurationRequestSerializer(data=request.data, context=self.get_serializer_context())
+        incoming.is_valid(raise_exception=True)
+        data = dict(incoming.validated_data)
+        testbed = data.pop("testbed")
+        if not has_role(request.user, testbed, self.write_role):
+            raise PermissionDenied("Only the testbed's operators and managers configure lights.")
+        dev_euis = data.pop("nodes")
+        found = {node.dev_eui: node for node in Node.objects.filter(dev_eui__in=dev_euis)}
+        # A node of a testbed the user cannot see is reported as absent, not as foreign.
+        missing = [eui for eui in dev_euis if eui not in found or not _visible(found[eui], request.user, testbed)]
+        if missing:
+            raise ValidationError({"nodes": [f"No node {eui} in testbed {testbed.slug}." for eui in missing]})
+        configuration = services.create_configuration(
+            testbed=testbed, user=request.user, nodes=[found[eui] for eui in dev_euis], **data
+        )
+        configuration = self.get_queryset().get(pk=configuration.pk)
+        return Response(self.get_serializer(configuration).data, status=status.HTTP_201_CREATED)
+
+
+def _visible(node: Node, user, testbed) -> bool:
+    return node.testbed_id == testbed.pk or visible_testbeds(user).filter(pk=node.testbed_id).exists()
+
+
+class NodeConfigurationHistoryView(generics.ListAPIView):
+    """A node's configuration history, newest first."""
+
+    serializer_class = NodeConfigurationSerializer
+    filterset_class = NodeConfigurationFilter
+    search_fields = []
+    ordering_fields = ["queued_at"]
+
+    def get_queryset(self):
+        if getattr(self, "swagger_fake_view", False):
+            return NodeConfiguration.objects.none()
+        try:
+            dev_eui = normalize_eui(self.kwargs["dev_eui"])
+        except ValidationError:
+            raise Http404 from None
+        node = get_object_or_404(Node.objects.filter(testbed__in=visible_testbeds(self.request.user)), dev_eui=dev_eui)
+        return NodeConfiguration.objects.filter(node=node).select_related("node").order_by("-queued_at", "-pk")

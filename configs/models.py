@@ -1,0 +1,117 @@
+"""Light configurations and their history, one row per request and per node."""
+
+import uuid
+
+from django.conf import settings
+from django.db import models
+from django.db.models import Q
+
+from configs import codec
+from configs.choices import Modulation, State
+
+
+class Configuration(models.Model):
+    """One user's request to light one node or an ordered list of nodes.
+
+    Node *i* of ``node_order`` gets the base parameters plus *i* × ``step``; the
+    resolved parameters of each node are its ``NodeConfiguration``.
+    """
+
+    testbed = models.ForeignKey("nodes.Testbed", on_delete=models.CASCADE, related_name="configurations")
+    created_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, blank=True, related_name="+"
+    )
+    created_at = models.DateTimeField(auto_now_add=True, db_index=True)
+    modulation = models.CharField(max_length=3, choices=Modulation.choices)
+    frequency_hz = models.PositiveIntegerField(null=True, blank=True)
+    duty_cycle_pct = models.PositiveSmallIntegerField(null=True, blank=True)
+    amplitude_pct = models.PositiveSmallIntegerField(null=True, blank=True)
+    phase_deg = models.PositiveSmallIntegerField(null=True, blank=True)
+    step = models.JSONField(default=dict, blank=True, help_text="Per-parameter increment from one node to the next.")
+    node_order = models.JSONField(default=list, help_text="DevEUIs in the order the step is applied.")
+    allow_duplicates = models.BooleanField(default=False)
+    note = models.TextField(blank=True)
+
+    class Meta:
+        ordering = ["-created_at", "-pk"]
+        constraints = [
+            models.CheckConstraint(condition=Q(modulation__in=Modulation.values), name="configuration_modulation_valid")
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.get_modulation_display()} configuration #{self.pk} of {self.testbed}"
+
+
+class NodeConfiguration(models.Model):
+    """One node's share of a configuration, and its journey to the node.
+
+    ``downlink_id`` is our id of the downlink; network servers echo it in their
+    acknowledgements. ``achieved_frequency_mhz`` is what the node reported it
+    generates. The state moves only forward, by conditional UPDATEs, each
+    stamping its own time.
+    """
+
+    configuration = models.ForeignKey(Configuration, on_delete=models.CASCADE, related_name="node_configurations")
+    node = models.ForeignKey("nodes.Node", on_delete=models.CASCADE, related_name="configurations")
+    position = models.PositiveIntegerField(help_text="Index of the node in the configuration's order.")
+    modulation = models.CharField(max_length=3, choices=Modulation.choices)
+    frequency_hz = models.PositiveIntegerField(null=True, blank=True)
+    duty_cycle_pct = models.PositiveSmallIntegerField(null=True, blank=True)
+    amplitude_pct = models.PositiveSmallIntegerField(null=True, blank=True)
+    phase_deg = models.PositiveSmallIntegerField(null=True, blank=True)
+    payload = models.BinaryField(max_length=242)
+    downlink_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
+    state = models.CharField(max_length=10, choices=State.choices, default=State.QUEUED, db_index=True)
+    reason = models.TextField(blank=True)
+    achieved_frequency_mhz = models.PositiveBigIntegerField(null=True, blank=True)
+    queued_at = models.DateTimeField(auto_now_add=True)
+    published_at = models.DateTimeField(null=True, blank=True)
+    sent_at = models.DateTimeField(null=True, blank=True)
+    applied_at = models.DateTimeField(null=True, blank=True)
+    failed_at = models.DateTimeField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["-queued_at", "-pk"]
+        indexes = [models.Index(fields=["node", "state", "-applied_at"], name="nodeconfig_node_state_applied")]
+        constraints = [
+            models.UniqueConstraint(fields=["configuration", "node"], name="nodeconfig_one_per_node_and_configuration"),
+            models.CheckConstraint(condition=Q(state__in=State.values), name="nodeconfig_state_valid"),
+            models.CheckConstraint(condition=Q(modulation__in=Modulation.values), name="nodeconfig_modulation_valid"),
+            models.CheckConstraint(
+                condition=~Q(state=State.FAILED) | ~Q(reason=""), name="nodeconfig_failed_has_reason"
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.node} ← {self.describe_light()} [{self.state}]"
+
+    @property
+    def light(self) -> codec.LightConfig:
+        """The resolved parameters as the codec's dataclass."""
+        return light_from_parameters(
+            self.modulation, self.frequency_hz, self.duty_cycle_pct, self.amplitude_pct, self.phase_deg
+        )
+
+    @property
+    def achieved_frequency_hz(self) -> float | None:
+        return None if self.achieved_frequency_mhz is None else self.achieved_frequency_mhz / 1000
+
+    def describe_light(self) -> str:
+        return describe(self.light)
+
+
+def light_from_parameters(modulation, frequency_hz, duty_cycle_pct, amplitude_pct, phase_deg) -> codec.LightConfig:
+    if modulation == Modulation.PWM:
+        return codec.PwmLight(frequency_hz, duty_cycle_pct)
+    if modulation == Modulation.SIN:
+        return codec.SineLight(frequency_hz, amplitude_pct, phase_deg if phase_deg is not None else 0)
+    return codec.LightOff()
+
+
+def describe(light: codec.LightConfig) -> str:
+    """A light as a person reads it: ``PWM 200 Hz, 50 %``."""
+    if isinstance(light, codec.PwmLight):
+        return f"PWM {light.frequency_hz} Hz, {light.duty_cycle_pct} %"
+    if isinstance(light, codec.SineLight):
+        return f"sine {light.frequency_hz} Hz, {light.amplitude_pct} %, {light.phase_deg}°"
+    return "off"

@@ -1,0 +1,230 @@
+"""Planning light configurations: the operation the API, admin and portal call.
+
+A request names a modulation, base parameters, an ordered list of nodes and an
+optional step per parameter; node *i* gets base + *i* × step. Everything is
+checked before anything is written — ranges (no silent wrapping), node
+eligibility, fingerprint uniqueness — and then the configuration and all its
+node rows are saved in one transaction: all or nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from django.db import transaction
+from django.db.models import OuterRef, Subquery
+
+from configs import codec
+from configs.choices import PARAMETERS, PENDING_STATES, Modulation, Parameter, State
+from configs.models import Configuration, NodeConfiguration, describe, light_from_parameters
+from nodes.models import Node, Testbed
+from vlp_site.trace.services import emit
+
+
+class PlanningError(Exception):
+    """A configuration request that cannot be planned; ``errors`` maps fields to messages."""
+
+    def __init__(self, errors: Mapping[str, list[str]]):
+        self.errors = {key: list(messages) for key, messages in errors.items()}
+        super().__init__("; ".join(f"{key}: {' '.join(msgs)}" for key, msgs in self.errors.items()))
+
+
+@dataclass
+class _Errors:
+    by_field: dict[str, list[str]] = field(default_factory=dict)
+
+    def add(self, key: str, message: str) -> None:
+        self.by_field.setdefault(key, []).append(message)
+
+    def raise_if_any(self) -> None:
+        if self.by_field:
+            raise PlanningError(self.by_field)
+
+
+def fingerprint(light: codec.LightConfig) -> tuple | None:
+    """What a receiver tells nodes apart by; an unlit node has none."""
+    if isinstance(light, codec.PwmLight):
+        return ("pwm", light.frequency_hz, light.duty_cycle_pct)
+    if isinstance(light, codec.SineLight):
+        return ("sin", light.frequency_hz, light.amplitude_pct, light.phase_deg)
+    return None
+
+
+def current_lights(testbed: Testbed) -> dict[int, NodeConfiguration]:
+    """Each node's latest applied configuration (its current light), by node id."""
+    return _latest_per_node(testbed, (State.APPLIED,))
+
+
+def intended_lights(testbed: Testbed) -> dict[int, NodeConfiguration]:
+    """Each node's light once pending deliveries land: its latest configuration that has not failed."""
+    return _latest_per_node(testbed, (*PENDING_STATES, State.APPLIED))
+
+
+def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeConfiguration]:
+    # One query whatever the number of nodes: a correlated subquery picks each node's newest row.
+    newest = (
+        NodeConfiguration.objects.filter(node=OuterRef("node"), state__in=states)
+        .order_by("-queued_at", "-pk")
+        .values("pk")[:1]
+    )
+    rows = NodeConfiguration.objects.filter(
+        node__testbed=testbed, state__in=states, pk=Subquery(newest)
+    ).select_related("node")
+    return {row.node_id: row for row in rows}
+
+
+def _resolve(
+    modulation: str, base: Mapping[str, int | None], step: Mapping[str, int], index: int
+) -> dict[str, int | None]:
+    values: dict[str, int | None] = {p.value: None for p in Parameter}
+    for parameter in PARAMETERS[Modulation(modulation)]:
+        value = base.get(parameter)
+        values[parameter] = None if value is None else value + index * step.get(parameter, 0)
+    return values
+
+
+def _check_request(modulation, base, step, nodes, errors: _Errors) -> None:
+    if modulation not in Modulation.values:
+        errors.add("modulation", f"{modulation!r} is not one of {', '.join(Modulation.values)}.")
+        errors.raise_if_any()
+    accepted = PARAMETERS[Modulation(modulation)]
+    for parameter in Parameter.values:
+        if parameter in accepted:
+            continue
+        if base.get(parameter) is not None:
+            errors.add(parameter, f"{parameter} does not apply to {modulation}.")
+    for parameter in accepted:
+        if parameter != Parameter.PHASE_DEG and base.get(parameter) is None:
+            errors.add(parameter, f"{parameter} is required for {modulation}.")
+    for parameter, value in step.items():
+        if parameter not in accepted:
+            errors.add(
+                "step",
+                f"{parameter} cannot be stepped for {modulation}; it takes {', '.join(accepted) or 'no parameters'}.",
+            )
+        elif isinstance(value, bool) or not isinstance(value, int):
+            errors.add("step", f"the step of {parameter} must be an integer, not {value!r}.")
+    if not nodes:
+        errors.add("nodes", "Name at least one node.")
+    seen: set[int] = set()
+    for node in nodes:
+        if node.pk in seen:
+            errors.add("nodes", f"{node.name} ({node.dev_eui}) is listed twice.")
+        seen.add(node.pk)
+
+
+def _check_nodes(testbed: Testbed, nodes: Sequence[Node], errors: _Errors) -> None:
+    for node in nodes:
+        if node.testbed_id != testbed.pk:
+            errors.add("nodes", f"{node.name} ({node.dev_eui}) is not a node of testbed {testbed.slug}.")
+        elif not node.enabled:
+            errors.add("nodes", f"{node.name} ({node.dev_eui}) is disabled.")
+
+
+def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightConfig]], errors: _Errors) -> None:
+    owner: dict[tuple, str] = {}
+    planned_ids = {node.pk for node, _ in planned}
+    for other_id, row in intended_lights(testbed).items():
+        key = fingerprint(row.light)
+        if other_id not in planned_ids and key is not None:
+            owner[key] = f"{row.node.name} ({row.node.dev_eui}), which already shows it"
+    for node, light in planned:
+        key = fingerprint(light)
+        if key is None:
+            continue
+        if key in owner:
+            errors.add(
+                "nodes",
+                f"{node.name} ({node.dev_eui}) would show {describe(light)}, the same fingerprint as {owner[key]}; "
+                "change the base or the step, or allow duplicates.",
+            )
+        else:
+            owner[key] = f"{node.name} ({node.dev_eui}) in this request"
+
+
+def create_configuration(
+    *,
+    testbed: Testbed,
+    user,
+    modulation: str,
+    nodes: Sequence[Node],
+    frequency_hz: int | None = None,
+    duty_cycle_pct: int | None = None,
+    amplitude_pct: int | None = None,
+    phase_deg: int | None = None,
+    step: Mapping[str, int] | None = None,
+    allow_duplicates: bool = False,
+    note: str = "",
+) -> Configuration:
+    """Validate and save a configuration with one ``NodeConfiguration`` per node, in order.
+
+    Raises ``PlanningError`` and saves nothing when any node cannot be configured.
+    """
+    step = dict(step or {})
+    base = {
+        Parameter.FREQUENCY_HZ: frequency_hz,
+        Parameter.DUTY_CYCLE_PCT: duty_cycle_pct,
+        Parameter.AMPLITUDE_PCT: amplitude_pct,
+        Parameter.PHASE_DEG: phase_deg,
+    }
+    if modulation == Modulation.SIN and phase_deg is None:
+        base[Parameter.PHASE_DEG] = 0  # a sine without a phase starts at 0°
+    errors = _Errors()
+    _check_request(modulation, base, step, nodes, errors)
+    errors.raise_if_any()
+    _check_nodes(testbed, nodes, errors)
+
+    planned: list[tuple[Node, codec.LightConfig, dict]] = []
+    for index, node in enumerate(nodes):
+        values = _resolve(modulation, base, step, index)
+        light = light_from_parameters(modulation, **values)
+        try:
+            codec.validate_light(light)
+        except codec.PayloadError as exc:
+            errors.add(exc.field, f"{node.name} ({node.dev_eui}), node {index + 1} of {len(nodes)}: {exc.detail}.")
+            continue
+        planned.append((node, light, values))
+    errors.raise_if_any()
+
+    with transaction.atomic():
+        # Serialise planning per testbed so two requests cannot both take a fingerprint.
+        Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+        if not allow_duplicates:
+            _check_fingerprints(testbed, [(node, light) for node, light, _ in planned], errors)
+            errors.raise_if_any()
+        configuration = Configuration.objects.create(
+            testbed=testbed,
+            created_by=user if getattr(user, "is_authenticated", False) else None,
+            modulation=modulation,
+            step=step,
+            node_order=[node.dev_eui for node in nodes],
+            allow_duplicates=allow_duplicates,
+            note=note,
+            **{key: value for key, value in base.items() if key in PARAMETERS[Modulation(modulation)]},
+        )
+        NodeConfiguration.objects.bulk_create(
+            NodeConfiguration(
+                configuration=configuration,
+                node=node,
+                position=index,
+                modulation=modulation,
+                payload=codec.encode_light(light),
+                **values,
+            )
+            for index, (node, light, values) in enumerate(planned)
+        )
+        emit(
+            testbed,
+            "configuration.created",
+            _summary(configuration, planned),
+            actor=user,
+            data={"configuration": configuration.pk, "nodes": [node.dev_eui for node in nodes]},
+        )
+    return configuration
+
+
+def _summary(configuration: Configuration, planned) -> str:
+    lights = ", ".join(f"{node.name}: {describe(light)}" for node, light, _ in planned[:5])
+    more = f" and {len(planned) - 5} more" if len(planned) > 5 else ""
+    return f"Configuration #{configuration.pk} queued for {len(planned)} node(s) — {lights}{more}."

@@ -1,0 +1,75 @@
+"""Fixtures shared by every app's tests: a testbed, its nodes and a user per role."""
+
+import pytest
+from django.contrib.auth import get_user_model
+from rest_framework.test import APIClient
+
+from nodes.choices import Role
+from nodes.models import Membership, Node, Testbed
+
+ROLES = ("viewer", "operator", "manager")
+
+
+@pytest.fixture(autouse=True)
+def _clear_cache():
+    # Throttle counters live in the cache; tests must not throttle each other.
+    from django.core.cache import cache
+
+    cache.clear()
+    yield
+    cache.clear()
+
+
+@pytest.fixture
+def testbed(db):
+    return Testbed.objects.create(name="Lab A", slug="lab-a", application_id="app-a")
+
+
+@pytest.fixture
+def other_testbed(db):
+    return Testbed.objects.create(name="Lab B", slug="lab-b", application_id="app-b")
+
+
+@pytest.fixture
+def make_user(db):
+    def make(username, *, role=None, testbed=None, staff=False):
+        user = get_user_model().objects.create_user(username=username, password="pw-" + username, is_staff=staff)
+        if role:
+            Membership.objects.create(user=user, testbed=testbed, role=role)
+        return user
+
+    return make
+
+
+@pytest.fixture
+def users(make_user, testbed):
+    """One user per role in ``testbed``, an outsider (member elsewhere) and a staff user."""
+    people = {role: make_user(role, role=role, testbed=testbed) for role in ROLES}
+    people["outsider"] = make_user("outsider")
+    people["staff"] = make_user("staff", staff=True)
+    people["anonymous"] = None
+    return people
+
+
+@pytest.fixture
+def nodes(testbed):
+    return [
+        Node.objects.create(testbed=testbed, name=f"node-{i}", dev_eui=f"70b3d57ed00000{i:02x}", x=0.75 * i, y=0.0)
+        for i in range(1, 4)
+    ]
+
+
+@pytest.fixture
+def client_for():
+    def make(user):
+        client = APIClient()
+        if user is not None:
+            client.force_authenticate(user)
+        return client
+
+    return make
+
+
+@pytest.fixture
+def manager_client(users, client_for):
+    return client_for(users[Role.MANAGER])

@@ -1,0 +1,49 @@
+"""Who may do what in which testbed.
+
+Roles are per testbed (``Membership``); staff may do everything everywhere.
+Every query of testbed-owned objects goes through ``visible_testbeds`` so that
+an object of a testbed the user is not a member of is simply not found (404),
+never forbidden (403) — its existence is not revealed.
+"""
+
+from __future__ import annotations
+
+from django.db.models import QuerySet
+
+from nodes.choices import Role
+from nodes.models import Membership, Testbed
+
+
+def visible_testbeds(user) -> QuerySet[Testbed]:
+    """Testbeds the user may read."""
+    if not getattr(user, "is_authenticated", False):
+        return Testbed.objects.none()
+    if user.is_staff:
+        return Testbed.objects.all()
+    return Testbed.objects.filter(memberships__user=user)
+
+
+def testbeds_with_role(user, role: str) -> QuerySet[Testbed]:
+    """Testbeds in which the user holds ``role`` or a higher one."""
+    if not getattr(user, "is_authenticated", False):
+        return Testbed.objects.none()
+    if user.is_staff:
+        return Testbed.objects.all()
+    allowed = [r for r in Role.values if Role.rank(r) >= Role.rank(role)]
+    return Testbed.objects.filter(memberships__user=user, memberships__role__in=allowed)
+
+
+def role_in(user, testbed: Testbed | int) -> str | None:
+    """The user's role in the testbed (staff count as managers), or None."""
+    if not getattr(user, "is_authenticated", False):
+        return None
+    if user.is_staff:
+        return Role.MANAGER
+    testbed_id = testbed if isinstance(testbed, int) else testbed.pk
+    return Membership.objects.filter(user=user, testbed_id=testbed_id).values_list("role", flat=True).first()
+
+
+def has_role(user, testbed: Testbed | int, role: str) -> bool:
+    """Whether the user holds ``role`` (or a higher one) in the testbed."""
+    held = role_in(user, testbed)
+    return held is not None and Role.rank(held) >= Role.rank(role)

@@ -1,0 +1,110 @@
+from django.contrib.auth import get_user_model
+from drf_spectacular.types import OpenApiTypes
+from drf_spectacular.utils import extend_schema_field
+from rest_framework import serializers
+
+from nodes.access import visible_testbeds
+from nodes.choices import Role
+from nodes.eui import normalize_eui
+from nodes.models import Membership, Node, Testbed
+
+
+class EUISerializerField(serializers.CharField):
+    """An EUI-64 in any usual spelling in, 16 lowercase hex digits out."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault("max_length", 32)
+        super().__init__(**kwargs)
+
+    def to_internal_value(self, data):
+        value = super().to_internal_value(data)
+        if value == "" and self.allow_blank:
+            return value
+        try:
+            return normalize_eui(value)
+        except Exception as exc:  # ValidationError from the shared normaliser
+            raise serializers.ValidationError(getattr(exc, "messages", [str(exc)])) from None
+
+
+@extend_schema_field(OpenApiTypes.STR)
+class VisibleTestbedField(serializers.SlugRelatedField):
+    """A testbed named by slug, among those the requesting user may see."""
+
+    def __init__(self, **kwargs):
+        super().__init__(slug_field="slug", **kwargs)
+
+    def get_queryset(self):
+        return visible_testbeds(self.context["request"].user)
+
+
+class TestbedSerializer(serializers.ModelSerializer):
+    my_role = serializers.CharField(read_only=True, allow_null=True, help_text="Your role here (staff: manager).")
+    node_count = serializers.IntegerField(read_only=True)
+
+    class Meta:
+        model = Testbed
+        fields = [
+            "slug",
+            "name",
+            "description",
+            "application_id",
+            "downlink_fport",
+            "region",
+            "rx2_data_rate",
+            "created_at",
+            "my_role",
+            "node_count",
+        ]
+        read_only_fields = ["created_at"]
+
+
+class MemberSerializer(serializers.ModelSerializer):
+    username = serializers.SlugRelatedField(
+        source="user", slug_field="username", queryset=get_user_model().objects.filter(is_active=True)
+    )
+    role = serializers.ChoiceField(choices=Role.choices)
+
+    class Meta:
+        model = Membership
+        fields = ["username", "role", "created_at"]
+        read_only_fields = ["created_at"]
+
+
+class MemberUpdateSerializer(serializers.Serializer):
+    role = serializers.ChoiceField(choices=Role.choices)
+
+
+class NodeSerializer(serializers.ModelSerializer):
+    testbed = VisibleTestbedField()
+    dev_eui = EUISerializerField(help_text="16 hex digits; separators (':', '-', spaces) and case are ignored.")
+    join_eui = EUISerializerField(required=False, allow_blank=True)
+    created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
+
+    class Meta:
+        model = Node
+        fields = [
+            "dev_eui",
+            "name",
+            "testbed",
+            "join_eui",
+            "description",
+            "x",
+            "y",
+            "z",
+            "enabled",
+            "created_by",
+            "created_at",
+            "last_seen_at",
+            "battery_mv",
+            "temperature_c",
+        ]
+        read_only_fields = ["created_at", "last_seen_at", "battery_mv", "temperature_c"]
+        # Uniqueness is checked by the model (full_clean) so API and admin say the same.
+        validators = []
+
+
+class NodeUpdateSerializer(NodeSerializer):
+    """A node's testbed and DevEUI are its identity: they are not changed in place."""
+
+    testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    dev_eui = serializers.CharField(read_only=True)

@@ -1,0 +1,187 @@
+from django.core.exceptions import ValidationError
+from django.db.models import Count, OuterRef, Subquery
+from django.http import Http404
+from django.shortcuts import get_object_or_404
+from drf_spectacular.utils import extend_schema
+from rest_framework import viewsets
+from rest_framework.exceptions import PermissionDenied
+from rest_framework.permissions import SAFE_METHODS, BasePermission
+from rest_framework.response import Response
+
+from nodes import services
+from nodes.access import has_role, visible_testbeds
+from nodes.api.filters import NodeFilter
+from nodes.api.permissions import TestbedRolePermission
+from nodes.api.serializers import (
+    MemberSerializer,
+    MemberUpdateSerializer,
+    NodeSerializer,
+    NodeUpdateSerializer,
+    TestbedSerializer,
+)
+from nodes.choices import Role
+from nodes.eui import normalize_eui
+from nodes.models import Membership, Node, Testbed
+
+
+class TestbedPermission(BasePermission):
+    """Members read; managers change; only staff create or delete testbeds."""
+
+    def has_permission(self, request, view):
+        if not (request.user and request.user.is_authenticated):
+            return False
+        return request.method != "POST" or request.user.is_staff
+
+    def has_object_permission(self, request, view, obj):
+        if request.method in SAFE_METHODS:
+            return True
+        if request.method == "DELETE":
+            return request.user.is_staff
+        return has_role(request.user, obj, Role.MANAGER)
+
+
+class TestbedViewSet(viewsets.ModelViewSet):
+    """Testbeds you are a member of (staff: all)."""
+
+    serializer_class = TestbedSerializer
+    permission_classes = [TestbedPermission]
+    lookup_field = "slug"
+    search_fields = ["name", "slug"]
+    ordering_fields = ["name", "created_at"]
+
+    def get_queryset(self):
+        if getattr(self, "swagger_fake_view", False):
+            return Testbed.objects.none()
+        user = self.request.user
+        role = Membership.objects.filter(testbed=OuterRef("pk"), user=user).values("role")[:1]
+        return (
+            visible_testbeds(user)
+            .annotate(my_role=Subquery(role), node_count=Count("nodes", distinct=True))
+            .order_by("name", "pk")
+        )
+
+    def perform_create(self, serializer):
+        testbed = serializer.save()
+        services.set_membership(testbed=testbed, member=self.request.user, role=Role.MANAGER, user=self.request.user)
+
+    def perform_destroy(self, instance):
+        if instance.nodes.exists():
+            raise ValidationError({"nodes": ["Delete or move the testbed's nodes first."]})
+        instance.delete()
+
+
+class MemberViewSet(viewsets.ModelViewSet):
+    """Members of one testbed; managers add, change and remove them."""
+
+    serializer_class = MemberSerializer
+    permission_classes = [TestbedRolePermission]
+    write_role = Role.MANAGER
+    lookup_field = "user__username"
+    lookup_url_kwarg = "username"
+    lookup_value_regex = r"[\w.@+-]+"
+    http_method_names = ["get", "post", "patch", "put", "delete", "head", "options"]
+
+    def get_testbed(self):
+        if not hasattr(self, "_testbed"):
+            self._testbed = get_object_or_404(visible_testbeds(self.request.user), slug=self.kwargs["testbed_slug"])
+        return self._testbed
+
+    def get_queryset(self):
+        if getattr(self, "swagger_fake_view", False):
+            return Membership.objects.none()
+        return (
+            Membership.objects.filter(testbed=self.get_testbed())
+            .select_related("user")
+            .order_by("user__username", "pk")
+        )
+
+    def get_serializer_class(self):
+        if self.action in ("update", "partial_update"):
+            return MemberUpdateSerializer
+        return MemberSerializer
+
+    def perform_create(self, serializer):
+        testbed = self.get_testbed()
+        if not has_role(self.request.user, testbed, Role.MANAGER):
+            raise PermissionDenied("Only the testbed's managers add members.")
+        member = serializer.validated_data["user"]
+        if Membership.objects.filter(testbed=testbed, user=member).exists():
+            raise ValidationError({"username": [f"{member.username} is already a member; change their role instead."]})
+        serializer.instance = services.set_membership(
+            testbed=testbed, member=member, role=serializer.validated_data["role"], user=self.request.user
+        )
+
+    @extend_schema(request=MemberUpdateSerializer, responses=MemberSerializer)
+    def update(self, request, *args, **kwargs):
+        membership = self.get_object()
+        incoming = MemberUpdateSerializer(data=request.data)
+        incoming.is_valid(raise_exception=True)
+        self._refuse_removing_last_manager(membership, incoming.validated_data["role"])
+        membership = services.set_membership(
+            testbed=membership.testbed, member=membership.user, role=incoming.validated_data["role"], user=request.user
+        )
+        return self._response(membership)
+
+    @extend_schema(request=MemberUpdateSerializer, responses=MemberSerializer)
+    def partial_update(self, request, *args, **kwargs):
+        return self.update(request, *args, **kwargs)
+
+    def perform_destroy(self, instance):
+        self._refuse_removing_last_manager(instance, None)
+        services.remove_membership(instance, user=self.request.user)
+
+    def _refuse_removing_last_manager(self, membership, new_role):
+        # A testbed with no manager could only be rescued by staff.
+        if membership.role == Role.MANAGER and new_role != Role.MANAGER:
+            managers = Membership.objects.filter(testbed=membership.testbed, role=Role.MANAGER).count()
+            if managers <= 1:
+                raise ValidationError({"role": ["A testbed keeps at least one manager."]})
+
+    def _response(self, membership):
+        return Response(MemberSerializer(membership, context=self.get_serializer_context()).data)
+
+
+class NodeViewSet(viewsets.ModelViewSet):
+    """Nodes of the testbeds you are a member of, addressed by DevEUI."""
+
+    serializer_class = NodeSerializer
+    permission_classes = [TestbedRolePermission]
+    write_role = Role.MANAGER
+    filterset_class = NodeFilter
+    search_fields = ["name", "dev_eui"]
+    ordering_fields = ["name", "dev_eui", "created_at", "last_seen_at"]
+    lookup_field = "dev_eui"
+    lookup_value_regex = r"[0-9A-Fa-f:\-]{16,23}"
+
+    def get_queryset(self):
+        return (
+            Node.objects.filter(testbed__in=visible_testbeds(self.request.user))
+            .select_related("testbed", "created_by")
+            .order_by("testbed__name", "name", "pk")
+        )
+
+    def get_serializer_class(self):
+        if self.action in ("update", "partial_update"):
+            return NodeUpdateSerializer
+        return NodeSerializer
+
+    def get_object(self):
+        try:
+            self.kwargs[self.lookup_field] = normalize_eui(self.kwargs[self.lookup_field])
+        except ValidationError:
+            raise Http404 from None
+        return super().get_object()
+
+    def perform_create(self, serializer):
+        testbed = serializer.validated_data.pop("testbed")
+        if not has_role(self.request.user, testbed, self.write_role):
+            raise PermissionDenied("Only the testbed's managers add nodes.")
+        serializer.instance = services.add_node(testbed=testbed, user=self.request.user, **serializer.validated_data)
+
+    def perform_update(self, serializer):
+        serializer.instance = services.update_node(
+            serializer.instance, user=self.request.user, **serializer.validated_data
+        )
+
+    def perform_destroy(self, instance):
+        services.delete_node(instance, user=self.request.user)

@@ -1,0 +1,1 @@
+"""The VLP platform's Django project package."""

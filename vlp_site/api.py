@@ -1,0 +1,30 @@
+"""Cross-cutting pieces of the REST API: error format and the auth-token endpoint."""
+
+from __future__ import annotations
+
+from django.core.exceptions import ValidationError as DjangoValidationError
+from rest_framework.authtoken.views import ObtainAuthToken
+from rest_framework.exceptions import ValidationError
+from rest_framework.throttling import ScopedRateThrottle
+from rest_framework.views import exception_handler as drf_exception_handler
+
+
+def exception_handler(exc, context):
+    """DRF's handler, plus model validation errors and planning errors as field-level 400s.
+
+    Services raise Django's ``ValidationError`` (or errors with an ``errors``
+    mapping) so they stay usable outside the API; here they become the same JSON
+    as serializer errors: ``{"field": ["message", …]}``.
+    """
+    if isinstance(exc, DjangoValidationError):
+        exc = ValidationError(exc.message_dict if hasattr(exc, "error_dict") else {"non_field_errors": exc.messages})
+    elif hasattr(exc, "errors") and isinstance(exc.errors, dict) and not hasattr(exc, "status_code"):
+        exc = ValidationError(exc.errors)
+    return drf_exception_handler(exc, context)
+
+
+class ObtainTokenView(ObtainAuthToken):
+    """Exchange a username and password for an API token (throttled per client address)."""
+
+    throttle_classes = [ScopedRateThrottle]
+    throttle_scope = "auth"
