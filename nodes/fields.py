@@ -1,6 +1,7 @@
 """Model fields of the node inventory."""
 
 from django import forms
+from django.core.exceptions import ValidationError
 from django.db import models
 
 from nodes.eui import normalize_eui
@@ -22,6 +23,18 @@ class EUIField(models.CharField):
         if value in (None, ""):
             return value
         return normalize_eui(value)
+
+    def get_prep_value(self, value):
+        # Saves and lookups use the canonical form too, but a lookup by something
+        # that is no EUI must find nothing rather than raise; the column's CHECK
+        # constraint still refuses to store it.
+        value = models.Field.get_prep_value(self, value)
+        if value in (None, ""):
+            return value
+        try:
+            return normalize_eui(value)
+        except ValidationError:
+            return value
 
     def formfield(self, **kwargs):
         # Room for separators: "70-B3-D5-7E-D0-00-01-02" is 23 characters.

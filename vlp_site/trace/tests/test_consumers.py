@@ -1,0 +1,103 @@
+"""The live trace over a real Channels stack (auth, origin check, routing) with WebsocketCommunicator."""
+
+import pytest
+from asgiref.sync import sync_to_async
+from channels.testing import WebsocketCommunicator
+from django.contrib.auth import get_user_model
+from django.db import connections
+from rest_framework.authtoken.models import Token
+
+from nodes.models import Membership, Testbed
+from vlp_site.asgi import application
+from vlp_site.trace.services import emit
+
+pytestmark = pytest.mark.django_db(transaction=True)
+ORIGIN = (b"origin", b"http://127.0.0.1:8000")
+
+
+@pytest.fixture(autouse=True)
+async def _close_worker_thread_connections():
+    # Consumers reach the database from asgiref's worker thread; close that
+    # thread's connection so PostgreSQL can drop the test database afterwards.
+    yield
+    await sync_to_async(connections.close_all)()
+
+
+@sync_to_async
+def setup_world():
+    testbed = Testbed.objects.create(name="Lab A", slug="lab-a")
+    Testbed.objects.create(name="Lab B", slug="lab-b")
+    users = get_user_model().objects
+    member = users.create_user("member", password="x")
+    Membership.objects.create(user=member, testbed=testbed, role="viewer")
+    outsider = users.create_user("outsider", password="x")
+    for i in range(3):
+        emit(testbed, "test.event", f"old {i}")
+    return testbed, Token.objects.create(user=member).key, Token.objects.create(user=outsider).key
+
+
+def connect(path, token=None, origin=ORIGIN):
+    query = f"?token={token}" if token else ""
+    headers = [origin] if origin else []
+    return WebsocketCommunicator(application, f"{path}{query}", headers=headers)
+
+
+async def test_a_member_gets_the_backlog_then_each_new_event_in_order():
+    testbed, member_token, _ = await setup_world()
+    communicator = connect("/ws/testbeds/lab-a/trace/", member_token)
+    connected, _ = await communicator.connect()
+    assert connected
+    backlog = [(await communicator.receive_json_from())["event"]["message"] for _ in range(3)]
+    assert backlog == ["old 0", "old 1", "old 2"]
+    await sync_to_async(emit)(testbed, "node.added", "new one")
+    await sync_to_async(emit)(testbed, "node.deleted", "another")
+    first = await communicator.receive_json_from(timeout=2)
+    second = await communicator.receive_json_from(timeout=2)
+    assert (first["event"]["message"], second["event"]["kind"]) == ("new one", "node.deleted")
+    await communicator.send_json_to({"type": "ping"})
+    assert await communicator.receive_json_from() == {"type": "pong"}
+    await communicator.disconnect()
+
+
+async def test_events_of_another_testbed_are_not_sent():
+    testbed, member_token, _ = await setup_world()
+    other = await sync_to_async(Testbed.objects.get)(slug="lab-b")
+    communicator = connect("/ws/testbeds/lab-a/trace/", member_token)
+    await communicator.connect()
+    for _ in range(3):
+        await communicator.receive_json_from()
+    await sync_to_async(emit)(other, "x", "not for you")
+    assert await communicator.receive_nothing(timeout=0.3)
+    await communicator.disconnect()
+
+
+@pytest.mark.parametrize(
+    ("path", "who"),
+    [
+        ("/ws/testbeds/lab-a/trace/", "anonymous"),
+        ("/ws/testbeds/lab-a/trace/", "outsider"),
+        ("/ws/testbeds/lab-b/trace/", "member"),
+        ("/ws/testbeds/nowhere/trace/", "member"),
+    ],
+)
+async def test_anyone_but_a_member_is_refused_at_connect(path, who):
+    _, member_token, outsider_token = await setup_world()
+    token = {"anonymous": None, "outsider": outsider_token, "member": member_token}[who]
+    communicator = connect(path, token)
+    connected, code = await communicator.connect()
+    assert not connected
+    await communicator.disconnect()
+
+
+async def test_a_connection_from_a_foreign_origin_is_refused():
+    _, member_token, _ = await setup_world()
+    communicator = connect("/ws/testbeds/lab-a/trace/", member_token, origin=(b"origin", b"http://evil.example"))
+    connected, _ = await communicator.connect()
+    assert not connected
+
+
+async def test_a_bad_token_is_treated_as_anonymous():
+    await setup_world()
+    communicator = connect("/ws/testbeds/lab-a/trace/", "not-a-token")
+    connected, _ = await communicator.connect()
+    assert not connected

@@ -1,0 +1,41 @@
+from unittest import mock
+
+from vlp_site.trace.models import TraceEvent
+from vlp_site.trace.services import emit, group_name
+
+
+def test_emit_persists_the_event_with_its_actor_and_data(testbed, users):
+    event = emit(testbed, "node.added", "Node n1 added.", actor=users["manager"], data={"dev_eui": "00"})
+    stored = TraceEvent.objects.get(pk=event.pk)
+    assert (stored.kind, stored.level, stored.actor, stored.data) == (
+        "node.added",
+        "info",
+        users["manager"],
+        {"dev_eui": "00"},
+    )
+
+
+def test_emit_pushes_to_the_testbeds_group_only_after_commit(testbed, django_capture_on_commit_callbacks):
+    with mock.patch("vlp_site.trace.services.get_channel_layer") as layer:
+        layer.return_value.group_send = mock.AsyncMock()
+        with django_capture_on_commit_callbacks(execute=False) as callbacks:
+            emit(testbed, "x.y", "hello")
+        layer.return_value.group_send.assert_not_called()
+        for callback in callbacks:
+            callback()
+    group, message = layer.return_value.group_send.call_args.args
+    assert group == group_name(testbed.pk) and message["event"]["message"] == "hello"
+
+
+def test_a_broken_channel_layer_does_not_lose_the_event(testbed, django_capture_on_commit_callbacks):
+    with mock.patch("vlp_site.trace.services.get_channel_layer", side_effect=None) as layer:
+        layer.return_value.group_send = mock.AsyncMock(side_effect=ConnectionError("redis gone"))
+        with django_capture_on_commit_callbacks(execute=True):
+            emit(testbed, "x.y", "still here")
+    assert TraceEvent.objects.filter(message="still here").exists()
+
+
+def test_an_anonymous_actor_is_recorded_as_the_system(testbed):
+    from django.contrib.auth.models import AnonymousUser
+
+    assert emit(testbed, "x.y", "m", actor=AnonymousUser()).actor is None
