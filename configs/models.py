@@ -72,7 +72,8 @@ class NodeConfiguration(models.Model):
 
     class Meta:
         ordering = ["-queued_at", "-pk"]
-        indexes = [models.Index(fields=["node", "state", "-applied_at"], name="nodeconfig_node_state_applied")]
+        # Serves "each node's newest row" (current and intended lights).
+        indexes = [models.Index(fields=["node", "-queued_at", "-id"], name="nodeconfig_node_newest_first")]
         constraints = [
             models.UniqueConstraint(fields=["configuration", "node"], name="nodeconfig_one_per_node_and_configuration"),
             models.CheckConstraint(condition=Q(state__in=State.values), name="nodeconfig_state_valid"),

@@ -62,15 +62,15 @@ def intended_lights(testbed: Testbed) -> dict[int, NodeConfiguration]:
 
 
 def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeConfiguration]:
-    # One query whatever the number of nodes: a correlated subquery picks each node's newest row.
+    # Two queries whatever the size of the history: each node's newest row id by an
+    # index-backed correlated subquery (one probe per node), then those rows.
     newest = (
-        NodeConfiguration.objects.filter(node=OuterRef("node"), state__in=states)
+        NodeConfiguration.objects.filter(node=OuterRef("pk"), state__in=states)
         .order_by("-queued_at", "-pk")
         .values("pk")[:1]
     )
-    rows = NodeConfiguration.objects.filter(
-        node__testbed=testbed, state__in=states, pk=Subquery(newest)
-    ).select_related("node")
+    ids = Node.objects.filter(testbed=testbed).order_by().annotate(newest=Subquery(newest)).values_list("newest", flat=True)
+    rows = NodeConfiguration.objects.filter(pk__in=[pk for pk in ids if pk is not None]).select_related("node")
     return {row.node_id: row for row in rows}
 
 
