@@ -103,3 +103,26 @@ class ConfigurationRequestSerializer(serializers.Serializer):
                 f"Unknown parameter(s) {', '.join(unknown)}; use {', '.join(Parameter.values)}."
             )
         return value
+
+
+class NodeLightSerializer(serializers.Serializer):
+    """A node with its current light (latest applied) and the light it is about to get, if any."""
+
+    dev_eui = serializers.CharField()
+    name = serializers.CharField()
+    enabled = serializers.BooleanField()
+    x = serializers.FloatField(allow_null=True)
+    y = serializers.FloatField(allow_null=True)
+    z = serializers.FloatField(allow_null=True)
+    current = serializers.SerializerMethodField()
+    pending = serializers.SerializerMethodField()
+
+    def _row(self, node, key):
+        row = self.context[key].get(node.pk)
+        return None if row is None else NodeConfigurationSerializer(row, context=self.context).data
+
+    def get_current(self, node) -> NodeConfigurationSerializer(allow_null=True):
+        return self._row(node, "current")
+
+    def get_pending(self, node) -> NodeConfigurationSerializer(allow_null=True):
+        return self._row(node, "pending")

@@ -13,6 +13,7 @@ from configs.api.serializers import (
     ConfigurationRequestSerializer,
     ConfigurationSerializer,
     NodeConfigurationSerializer,
+    NodeLightSerializer,
 )
 from configs.models import Configuration, NodeConfiguration
 from nodes.access import has_role, visible_testbeds
@@ -63,6 +64,34 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
 
 def _visible(node: Node, user, testbed) -> bool:
     return node.testbed_id == testbed.pk or visible_testbeds(user).filter(pk=node.testbed_id).exists()
+
+
+class TestbedLightsView(generics.ListAPIView):
+    """Every node of a testbed with its current light and its pending one — what a camera should see."""
+
+    serializer_class = NodeLightSerializer
+    filter_backends = []
+
+    def get_testbed(self):
+        return get_object_or_404(visible_testbeds(self.request.user), slug=self.kwargs["slug"])
+
+    def get_queryset(self):
+        if getattr(self, "swagger_fake_view", False):
+            return Node.objects.none()
+        return Node.objects.filter(testbed=self.get_testbed()).order_by("name", "pk")
+
+    def get_serializer_context(self):
+        context = super().get_serializer_context()
+        if not getattr(self, "swagger_fake_view", False):
+            testbed = self.get_testbed()
+            current = services.current_lights(testbed)
+            intended = services.intended_lights(testbed)
+            context["current"] = current
+            # Pending: the intended light when it is not the current one yet.
+            context["pending"] = {
+                node_id: row for node_id, row in intended.items() if current.get(node_id) != row
+            }
+        return context
 
 
 class NodeConfigurationHistoryView(generics.ListAPIView):

@@ -111,3 +111,15 @@ def test_a_nodes_history_lists_its_configurations_newest_first(client_for, users
     history = client.get(f"/api/v1/nodes/{nodes[0].dev_eui}/configurations/").json()
     assert [row["frequency_hz"] for row in history["results"]] == [300, 200, 100]
     assert client.get(f"/api/v1/nodes/{nodes[0].dev_eui}/configurations/?state=applied").json()["count"] == 0
+
+
+def test_the_lights_of_a_testbed_show_each_nodes_current_and_pending_light(client_for, users, nodes):
+    client = client_for(users["operator"])
+    applied = post(client, modulation="pwm", nodes=[nodes[0].dev_eui], frequency_hz=100, duty_cycle_pct=50).json()
+    NodeConfiguration.objects.filter(configuration_id=applied["id"]).update(state=State.APPLIED)
+    post(client, modulation="pwm", nodes=[nodes[0].dev_eui], frequency_hz=900, duty_cycle_pct=50)
+    lights = {row["name"]: row for row in client.get("/api/v1/testbeds/lab-a/lights/").json()["results"]}
+    assert lights["node-1"]["current"]["frequency_hz"] == 100
+    assert lights["node-1"]["pending"]["frequency_hz"] == 900
+    assert lights["node-2"]["current"] is None and lights["node-2"]["pending"] is None
+    assert client_for(users["outsider"]).get("/api/v1/testbeds/lab-a/lights/").status_code == 404

@@ -83,6 +83,8 @@ def test_lists_are_paginated(manager_client, testbed):
         "/api/v1/configurations/",
         "/api/v1/trace/",
         "/api/v1/testbeds/lab-a/members/",
+        "/api/v1/testbeds/lab-a/lights/",
+        "/api/v1/nodes/0000000000000001/configurations/",
     ],
 )
 def test_the_query_count_of_a_list_does_not_grow_with_its_rows(manager_client, testbed, users, path):

@@ -136,6 +136,12 @@ MATRIX = [
         None,
         dict(anonymous=401, outsider=200, viewer=200, operator=200, manager=200, staff=200),
     ),
+    (
+        "get",
+        "/api/v1/testbeds/lab-a/lights/",
+        None,
+        dict(anonymous=401, outsider=404, viewer=200, operator=200, manager=200, staff=200),
+    ),
     ("get", "/api/schema/", None, dict(anonymous=200, outsider=200, viewer=200, operator=200, manager=200, staff=200)),
 ]
 
