@@ -64,6 +64,7 @@ INSTALLED_APPS = [
     "vlp_site.trace",
     "nodes",
     "configs",
+    "detection",
 ]
 
 MIDDLEWARE = [
