@@ -17,33 +17,9 @@ class ReadOnlyMixin:
         return False
 
 
-class NodeConfigurationHistoryInline(ReadOnlyMixin, admin.TabularInline):
-    """A node's configuration history, newest first, on the node's admin page."""
-
+class _NodeConfigurationRows(ReadOnlyMixin, admin.TabularInline):
     model = NodeConfiguration
-    fk_name = "node"
     extra = 0
-    ordering = ["-queued_at", "-pk"]
-    fields = ["configuration", "describe_light", "state", "reason", "achieved_frequency_hz", "queued_at", "applied_at"]
-    readonly_fields = fields
-    show_change_link = True
-    verbose_name_plural = "configuration history"
-
-    @admin.display(description="light")
-    def describe_light(self, obj):
-        return obj.describe_light()
-
-
-NODE_INLINES.append(NodeConfigurationHistoryInline)
-
-
-class NodeConfigurationInline(ReadOnlyMixin, admin.TabularInline):
-    model = NodeConfiguration
-    fk_name = "configuration"
-    extra = 0
-    ordering = ["position", "pk"]
-    fields = ["position", "node", "describe_light", "payload_hex", "state", "reason", "achieved_frequency_hz"]
-    readonly_fields = fields
 
     @admin.display(description="light")
     def describe_light(self, obj):
@@ -52,6 +28,29 @@ class NodeConfigurationInline(ReadOnlyMixin, admin.TabularInline):
     @admin.display(description="payload")
     def payload_hex(self, obj):
         return bytes(obj.payload).hex()
+
+
+class NodeConfigurationHistoryInline(_NodeConfigurationRows):
+    """A node's configuration history, newest first, on the node's admin page."""
+
+    fk_name = "node"
+    ordering = ["-queued_at", "-pk"]
+    fields = ["configuration", "describe_light", "state", "reason", "achieved_frequency_hz", "queued_at", "applied_at"]
+    readonly_fields = fields
+    show_change_link = True
+    verbose_name_plural = "configuration history"
+
+
+NODE_INLINES.append(NodeConfigurationHistoryInline)
+
+
+class NodeConfigurationInline(_NodeConfigurationRows):
+    """The node rows of one configuration, in their order."""
+
+    fk_name = "configuration"
+    ordering = ["position", "pk"]
+    fields = ["position", "node", "describe_light", "payload_hex", "state", "reason", "achieved_frequency_hz"]
+    readonly_fields = fields
 
 
 @admin.register(Configuration)
