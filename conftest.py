@@ -10,6 +10,15 @@ from nodes.models import Membership, Node, Testbed
 ROLES = ("viewer", "operator", "manager")
 
 
+@pytest.fixture(scope="session")
+def django_db_modify_db_settings(django_db_modify_db_settings_parallel_suffix):
+    # No connection pool in tests: pooled connections stay open in worker threads and
+    # would keep PostgreSQL from dropping the test database at the end.
+    from django.db import connections
+
+    connections["default"].settings_dict.get("OPTIONS", {}).pop("pool", None)
+
+
 @pytest.fixture(autouse=True)
 def _fast_password_hashing(settings):
     # The default hasher takes ~0.3 s a password by design; tests create many users.
