@@ -1,0 +1,120 @@
+"""Detection bench: ours (``blob``) against the thesis's pipeline (``cht``) on fresh
+synthetic frames of both presets; prints its figures as JSON.
+
+    .venv/bin/python bench/detection_bench.py [--quick] [--frames N] [--seed S]
+
+Frames are rendered in memory from a seed that is printed (by default a new one
+every run, never one of the seeds the detectors were tuned on: 1–13), encoded and
+decoded as the files would be, then run through the whole pipeline (detect,
+fingerprint, identify, localise) with OpenCV on one thread. Time per frame is the
+best of three runs of the same frame, the detectors interleaved frame by frame, so
+both see the same machine load. The thesis's figures (Table 6.2: recall 98.2 %,
+precision 96.6 %, F1 0.974, 18.4 ms a frame) are printed beside ours with the
+targets of issue 5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cv2  # noqa: E402
+
+from detection.evaluation import DetectorScore, frame_inputs  # noqa: E402
+from detection.imageio import decode_image  # noqa: E402
+from detection.pipeline import detector_named, process_frame  # noqa: E402
+from detection.progress import ProgressBar  # noqa: E402
+from detection.render.dataset import frame_record, frame_specs, render_spec  # noqa: E402
+
+THESIS = {"recall": 0.982, "precision": 0.966, "f1": 0.974, "ms_per_frame": 18.4}
+TUNED_SEEDS = set(range(1, 14))
+TARGET_RECALL = 0.995
+TARGET_PRECISION = 0.990
+
+
+def fresh_seed() -> int:
+    seed = int.from_bytes(os.urandom(4), "big") % 1_000_000 + 1000
+    return seed if seed not in TUNED_SEEDS else seed + 1000
+
+
+def run_preset(preset: str, seed: int, frames: int, detectors: list[str], repeats: int) -> dict:
+    scores = {name: DetectorScore(name) for name in detectors}
+    instances = {name: detector_named(name) for name in detectors}
+    bar = ProgressBar(frames, f"{preset:>6}")
+    for i, (spec, rng) in enumerate(frame_specs(preset, seed, frames)):
+        rendered = render_spec(spec, rng)
+        image = decode_image(rendered.encoded, f"{preset}-{i}")
+        record = frame_record(spec, rendered, f"{i:06d}{rendered.extension}")
+        camera, nodes = frame_inputs(record)
+        for name in detectors:
+            best = None
+            for _ in range(repeats):
+                result = process_frame(image, camera, nodes, instances[name])
+                if best is None or result.elapsed_ms < best.elapsed_ms:
+                    best = result
+            scores[name].add(best, record, f"{preset}-{seed}-{i}")
+        bar(i + 1)
+    return {name: s.summary() for name, s in scores.items()}
+
+
+def verdicts(results: dict) -> dict:
+    """Issue 5's targets, checked on every preset."""
+    out = {}
+    for preset, by_detector in results.items():
+        ours, ref = by_detector.get("blob"), by_detector.get("cht")
+        if ours is None:
+            continue
+        checks = {
+            "recall >= 99.5 %": ours["recall"] >= TARGET_RECALL,
+            "precision >= 99.0 %": ours["precision"] >= TARGET_PRECISION,
+            "beats thesis recall": ours["recall"] > THESIS["recall"],
+            "beats thesis precision": ours["precision"] > THESIS["precision"],
+            "beats thesis F1": ours["f1"] > THESIS["f1"],
+            "beats thesis ms/frame": (ours["ms_per_frame_median"] or 0) < THESIS["ms_per_frame"],
+        }
+        if ref is not None:
+            checks["faster than cht"] = ours["ms_per_frame_median"] < ref["ms_per_frame_median"]
+        out[preset] = checks
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="60 frames a preset instead of 400")
+    parser.add_argument("--frames", type=int, default=None, help="frames per preset")
+    parser.add_argument("--seed", type=int, default=None, help="default: a fresh one, printed")
+    parser.add_argument("--presets", default="thesis,hard")
+    parser.add_argument("--detectors", default="blob,cht")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per frame; the fastest is timed")
+    args = parser.parse_args(argv)
+
+    cv2.setNumThreads(1)
+    seed = args.seed if args.seed is not None else fresh_seed()
+    frames = args.frames or (60 if args.quick else 400)
+    detectors = [d.strip() for d in args.detectors.split(",") if d.strip()]
+    presets = [p.strip() for p in args.presets.split(",") if p.strip()]
+    print(f"seed {seed}, {frames} frames per preset", file=sys.stderr)
+    started = time.monotonic()
+    results = {p: run_preset(p, seed + k, frames, detectors, args.repeats) for k, p in enumerate(presets)}
+    report = {
+        "seed": seed,
+        "seeds_by_preset": {p: seed + k for k, p in enumerate(presets)},
+        "frames_per_preset": frames,
+        "opencv_threads": cv2.getNumThreads(),
+        "thesis_table_6_2": THESIS,
+        "results": results,
+        "targets": verdicts(results),
+        "bench_seconds": round(time.monotonic() - started, 1),
+    }
+    print(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

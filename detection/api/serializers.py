@@ -1,0 +1,89 @@
+from django.urls import reverse
+from rest_framework import serializers
+
+from detection.detectors import available as available_detectors
+from detection.models import Capture, Robot
+from detection.robot_client import DIRECTIONS
+
+MAX_FRAME_BYTES = 64 * 1024 * 1024
+
+
+class CaptureSerializer(serializers.ModelSerializer):
+    testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
+    frame_url = serializers.SerializerMethodField()
+    annotated_url = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Capture
+        fields = [
+            "id", "testbed", "source", "state", "reason", "detector", "camera", "result", "elapsed_ms",
+            "frame_url", "annotated_url", "created_by", "created_at", "finished_at",
+        ]
+        read_only_fields = fields
+
+    def _url(self, obj, kind):
+        if not getattr(obj, kind):
+            return None
+        path = reverse("capture-image", kwargs={"slug": obj.testbed.slug, "pk": obj.pk, "kind": kind})
+        request = self.context.get("request")
+        return request.build_absolute_uri(path) if request else path
+
+    def get_frame_url(self, obj) -> str | None:
+        return self._url(obj, "frame")
+
+    def get_annotated_url(self, obj) -> str | None:
+        return self._url(obj, "annotated")
+
+
+class CaptureRequestSerializer(serializers.Serializer):
+    """An uploaded frame (multipart ``frame``) with what is known of the camera, or ``source: robot``."""
+
+    source = serializers.ChoiceField(choices=["upload", "robot"], default="upload")
+    frame = serializers.FileField(required=False)
+    detector = serializers.CharField(required=False, allow_blank=True, default="")
+    focal_px = serializers.FloatField(required=False, min_value=1)
+    cx = serializers.FloatField(required=False)
+    cy = serializers.FloatField(required=False)
+    row_time_us = serializers.FloatField(required=False, min_value=0.01)
+    height_m = serializers.FloatField(required=False, min_value=0.01)
+    exposure_us = serializers.FloatField(required=False, min_value=0)
+
+    def validate_detector(self, value):
+        if value and value not in available_detectors():
+            raise serializers.ValidationError(f"Unknown detector {value!r}; use one of {', '.join(available_detectors())}.")
+        return value
+
+    def validate(self, attrs):
+        frame = attrs.get("frame")
+        if attrs["source"] == "upload" and frame is None:
+            raise serializers.ValidationError({"frame": ["Upload a frame (PNG or JPEG), or ask for source 'robot'."]})
+        if attrs["source"] == "robot" and frame is not None:
+            raise serializers.ValidationError({"frame": ["A robot capture takes its frame from the robot."]})
+        if frame is not None and frame.size > MAX_FRAME_BYTES:
+            raise serializers.ValidationError({"frame": [f"A frame may be at most {MAX_FRAME_BYTES >> 20} MiB."]})
+        return attrs
+
+
+class RobotSerializer(serializers.ModelSerializer):
+    class Meta:
+        model = Robot
+        fields = ["base_url", "height_m", "fetch_period_s", "last_fetch_at", "last_error"]
+        read_only_fields = ["fetch_period_s", "last_fetch_at", "last_error"]
+
+
+class PeriodicSerializer(serializers.Serializer):
+    period_s = serializers.FloatField(min_value=0.5, max_value=86_400)
+
+
+class DriveSerializer(serializers.Serializer):
+    direction = serializers.ChoiceField(choices=DIRECTIONS)
+    speed = serializers.FloatField(min_value=0, max_value=1, default=0.5)
+    duration_ms = serializers.IntegerField(min_value=0, max_value=60_000, default=500)
+
+
+class CameraSettingsSerializer(serializers.Serializer):
+    exposure_us = serializers.FloatField(required=False, min_value=1, max_value=1_000_000)
+    gain = serializers.FloatField(required=False, min_value=0, max_value=64)
+    width = serializers.IntegerField(required=False, min_value=16, max_value=10_000)
+    height = serializers.IntegerField(required=False, min_value=16, max_value=10_000)

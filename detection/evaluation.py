@@ -1,0 +1,213 @@
+"""Score detectors on frames with ground truth.
+
+Detection: a detection and a ground-truth node match at IoU ≥ 0.5 of their
+clipped boxes (greedy by score, each used once). Ground truth flagged ``ignore``
+(almost all outside the frame, or dark in every row it covers) counts neither as
+a miss nor, when found, as a false alarm. Identification is judged on the
+matched detections: correct, wrong or unknown. Localisation compares the pose
+with the frame's true pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from detection.camera import Camera, Pose, wrap_angle
+from detection.detectors.base import Detection
+from detection.lights import NodeLight
+from detection.pipeline import FrameResult, detector_named, process_frame
+
+IOU_MATCH = 0.5
+
+
+def box_iou(a, b) -> float:
+    """IoU of two ``[x, y, w, h]`` boxes."""
+    ix = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = a[2] * a[3] + b[2] * b[3] - inter
+    return inter / union if union > 0 else 0.0
+
+
+@dataclass
+class FrameMatch:
+    """How one frame's detections met its ground truth."""
+
+    tp: list[tuple[Detection, dict]] = field(default_factory=list)
+    fp: list[Detection] = field(default_factory=list)
+    fn: list[dict] = field(default_factory=list)
+    ignored: int = 0
+
+
+def _covered(det_box, ignore_box) -> bool:
+    """A detection on an ignored node: overlapping it well, or lying mostly inside it."""
+    ix = max(0.0, min(det_box[0] + det_box[2], ignore_box[0] + ignore_box[2]) - max(det_box[0], ignore_box[0]))
+    iy = max(0.0, min(det_box[1] + det_box[3], ignore_box[1] + ignore_box[3]) - max(det_box[1], ignore_box[1]))
+    area = det_box[2] * det_box[3]
+    return box_iou(det_box, ignore_box) >= IOU_MATCH or (area > 0 and ix * iy / area >= 0.5)
+
+
+def match_frame(detections: list[Detection], objects: list[dict]) -> FrameMatch:
+    """Greedy IoU ≥ 0.5 matching of detections (by score) to ground-truth nodes.
+
+    Detections left over that sit on an ``ignore`` node are neither right nor wrong.
+    """
+    truth = [o for o in objects if o.get("bbox") and not o.get("ignore")]
+    ignored = [o for o in objects if o.get("bbox") and o.get("ignore")]
+    used = [False] * len(truth)
+    out = FrameMatch()
+    for d in sorted(detections, key=lambda d: -d.score):
+        best, best_iou = -1, IOU_MATCH
+        for k, o in enumerate(truth):
+            if used[k]:
+                continue
+            iou = box_iou(d.bbox, o["bbox"])
+            if iou >= best_iou:
+                best, best_iou = k, iou
+        if best >= 0:
+            used[best] = True
+            out.tp.append((d, truth[best]))
+        elif any(_covered(d.bbox, o["bbox"]) for o in ignored):
+            out.ignored += 1
+        else:
+            out.fp.append(d)
+    out.fn = [o for k, o in enumerate(truth) if not used[k]]
+    return out
+
+
+@dataclass
+class DetectorScore:
+    """Running totals for one detector."""
+
+    name: str
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    ignored: int = 0
+    id_correct: int = 0
+    id_wrong: int = 0
+    id_unknown: int = 0
+    id_on_false_alarms: int = 0
+    fp_known: int = 0
+    freq_errors: list[float] = field(default_factory=list)
+    duty_errors: list[float] = field(default_factory=list)
+    modulation_right: int = 0
+    frames: int = 0
+    frames_with_pose: int = 0
+    frames_localisable: int = 0  # frames with at least two visible nodes
+    pos_errors: list[float] = field(default_factory=list)
+    yaw_errors: list[float] = field(default_factory=list)
+    times_ms: list[float] = field(default_factory=list)
+    failures: list[dict] = field(default_factory=list)
+
+    def add(self, result: FrameResult, record: dict, frame_id: str) -> None:
+        match = match_frame(result.detections, record["objects"])
+        self.frames += 1
+        self.tp += len(match.tp)
+        self.fp += len(match.fp)
+        self.fn += len(match.fn)
+        self.ignored += match.ignored
+        self.times_ms.append(result.elapsed_ms)
+        for d, o in match.tp:
+            if d.node is None:
+                self.id_unknown += 1
+            elif d.node == o["name"]:
+                self.id_correct += 1
+            else:
+                self.id_wrong += 1
+            if d.fingerprint is not None:
+                self.fp_known += 1
+                truth = o["fingerprint"]
+                self.freq_errors.append(abs(d.fingerprint.frequency_hz / truth["frequency_hz"] - 1.0))
+                self.modulation_right += int(d.fingerprint.modulation == truth["modulation"])
+                if truth["modulation"] == "pwm" and d.fingerprint.modulation == "pwm":
+                    self.duty_errors.append(abs(d.fingerprint.duty_cycle - truth["duty_cycle"]))
+        self.id_on_false_alarms += sum(1 for d in match.fp if d.node is not None)
+        visible = sum(1 for o in record["objects"] if o.get("bbox") and not o.get("ignore"))
+        if visible >= 2:
+            self.frames_localisable += 1
+        if result.pose is not None:
+            self.frames_with_pose += 1
+            truth = Pose(**record["pose"])
+            self.pos_errors.append(math.hypot(result.pose.pose.x - truth.x, result.pose.pose.y - truth.y))
+            self.yaw_errors.append(abs(math.degrees(wrap_angle(result.pose.pose.yaw - truth.yaw))))
+        if match.fn or match.fp:
+            self.failures.append(
+                {
+                    "frame": frame_id,
+                    "misses": [{"bbox": o["bbox"], "name": o["name"]} for o in match.fn],
+                    "false_alarms": [{"bbox": list(d.bbox), "score": d.score} for d in match.fp],
+                }
+            )
+
+    def summary(self) -> dict:
+        p = self.tp / (self.tp + self.fp) if self.tp + self.fp else 1.0
+        r = self.tp / (self.tp + self.fn) if self.tp + self.fn else 1.0
+        f1 = 2 * p * r / (p + r) if p + r else 0.0
+        ided = self.id_correct + self.id_wrong
+        return {
+            "detector": self.name,
+            "frames": self.frames,
+            "ground_truth": self.tp + self.fn,
+            "tp": self.tp,
+            "fp": self.fp,
+            "fn": self.fn,
+            "ignored_found": self.ignored,
+            "precision": round(p, 5),
+            "recall": round(r, 5),
+            "f1": round(f1, 5),
+            "identification": {
+                "correct": self.id_correct,
+                "wrong": self.id_wrong,
+                "unknown": self.id_unknown,
+                "accuracy_of_identified": round(self.id_correct / ided, 5) if ided else None,
+                "named_false_alarms": self.id_on_false_alarms,
+            },
+            "fingerprint": {
+                "read": self.fp_known,
+                "frequency_rel_error_median": _q(self.freq_errors, 50, 5),
+                "duty_abs_error_median": _q(self.duty_errors, 50, 4),
+                "modulation_accuracy": round(self.modulation_right / self.fp_known, 4) if self.fp_known else None,
+            },
+            "localisation": {
+                "frames_with_pose": self.frames_with_pose,
+                "frames_with_two_visible_nodes": self.frames_localisable,
+                "position_error_m_median": _q(self.pos_errors, 50, 4),
+                "position_error_m_p95": _q(self.pos_errors, 95, 4),
+                "yaw_error_deg_median": _q(self.yaw_errors, 50, 3),
+                "yaw_error_deg_p95": _q(self.yaw_errors, 95, 3),
+            },
+            "ms_per_frame_median": _q(self.times_ms, 50, 3),
+            "ms_per_frame_p95": _q(self.times_ms, 95, 3),
+        }
+
+
+def _q(values: list[float], pct: float, digits: int) -> float | None:
+    return round(float(np.percentile(values, pct)), digits) if values else None
+
+
+def frame_inputs(record: dict) -> tuple[Camera, list[NodeLight]]:
+    """The camera (with its row time, as the robot reports it) and the applied lights."""
+    return Camera(**record["camera"]), [NodeLight(**n) for n in record["nodes"]]
+
+
+def evaluate(
+    frames: Iterable[tuple[str, np.ndarray, dict]],
+    detectors: list[str],
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, DetectorScore]:
+    """Run each detector's full pipeline on ``(frame_id, image, record)`` triples."""
+    scores = {name: DetectorScore(name) for name in detectors}
+    instances = {name: detector_named(name) for name in detectors}
+    for i, (frame_id, image, record) in enumerate(frames):
+        camera, nodes = frame_inputs(record)
+        for name in detectors:
+            result = process_frame(image, camera, nodes, instances[name])
+            scores[name].add(result, record, frame_id)
+        if progress:
+            progress(i + 1)
+    return scores

@@ -1,0 +1,209 @@
+"""Read a node's fingerprint from the rolling-shutter stripes across its disk.
+
+Rows are exposed one after another, so a light blinking at ``F`` Hz paints
+horizontal stripes with a period of ``1e6 / (F · row_time_us)`` rows (DESIGN.md).
+For one detected node we average the central part of each row into a *row
+profile*, then:
+
+- **period**: the peak of a harmonic-weighted periodogram (fundamental plus half
+  the second and a third of the third harmonic, which keeps a pulse train's
+  strong harmonics from being taken for its frequency), refined by parabolic
+  interpolation; frequency = 1e6 / (period · row_time_us);
+- **duty cycle**: the share of rows above the middle of the profile's range,
+  counted over whole periods. Exact for an exposure-blurred PWM while the node is
+  not saturated; saturation clips the top and biases it upwards by at most the
+  exposure over the period;
+- **modulation**: a sine is symmetric (half its period above its middle), so a
+  bright fraction far from one half is a PWM; near one half, a PWM profile sits at
+  its two levels while a sine spends a third of its time between them;
+- **confidence**, and ``None`` with a reason instead of a guess when the frame
+  cannot show enough: fewer than ``MIN_PERIODS`` periods across the node
+  (``too_few_periods``), stripes washed out by a long exposure or saturation
+  (``washed_out``), or no periodic pattern at all (``not_periodic``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from detection.camera import Camera
+from detection.detectors.base import Detection
+from detection.lights import Fingerprint
+
+MIN_PERIODS = 2.0
+MIN_DEPTH = 0.12
+MIN_R2 = 0.5
+MIN_ROWS = 8
+PWM_SQUARENESS = 0.72
+
+
+@dataclass(frozen=True)
+class StripeReading:
+    """What the profile showed, known or not; ``fingerprint`` is None when unknown."""
+
+    fingerprint: Fingerprint | None
+    reason: str | None
+    periods: float = 0.0
+    depth: float = 0.0
+    r2: float = 0.0
+
+
+def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_share: float = 0.6) -> np.ndarray:
+    """Mean of the central ``width_share`` of each chord of the circle, for the rows inside it."""
+    h, w = gray.shape
+    r0 = max(0, int(math.ceil(cy - 0.92 * radius)))
+    r1 = min(h, int(math.floor(cy + 0.92 * radius)) + 1)
+    if r1 - r0 < 1:
+        return np.empty(0)
+    rows = np.arange(r0, r1)
+    half = width_share * np.sqrt(np.clip(radius * radius - (rows - cy) ** 2, 0.0, None))
+    left = np.clip(np.floor(cx - half).astype(int), 0, w)
+    right = np.clip(np.ceil(cx + half).astype(int) + 1, 0, w)
+    ok = right - left >= 2
+    if not ok.any():
+        return np.empty(0)
+    rows, left, right = rows[ok], left[ok], right[ok]
+    # Row sums through a cumulative sum over the node's own columns only.
+    c0, c1 = int(left.min()), int(right.max())
+    csum = np.zeros((r1 - r0, c1 - c0 + 1), dtype=np.float64)
+    np.cumsum(gray[r0:r1, c0:c1], axis=1, dtype=np.float64, out=csum[:, 1:])
+    idx = rows - r0
+    return (csum[idx, right - c0] - csum[idx, left - c0]) / (right - left)
+
+
+def _spectrum(y: np.ndarray, oversample: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Power on a frequency grid ``oversample`` times finer than 1/len (zero-padded FFT)."""
+    n = y.size
+    size = 1 << int(math.ceil(math.log2(oversample * n)))
+    power = np.abs(np.fft.rfft(y, size)) ** 2 / n
+    return np.arange(power.size) / size, power
+
+
+def read_stripes(
+    gray: np.ndarray, det: Detection, camera: Camera | None, background: float | None = None
+) -> StripeReading:
+    """The fingerprint of one detected node, or the reason it cannot be read."""
+    if camera is None or not camera.row_time_us:
+        return StripeReading(None, "no_row_time")
+    prof = row_profile(gray, det.cx, det.cy, det.radius)
+    n = prof.size
+    if n < MIN_ROWS:
+        return StripeReading(None, "too_few_periods")
+    bg = float(np.median(gray[::8, ::8])) if background is None else background
+    srt = np.sort(prof)
+    lo, hi = float(srt[int(0.05 * (n - 1))]), float(srt[int(round(0.95 * (n - 1)))])
+    depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
+    t = np.arange(n, dtype=np.float64)
+    # Remove level and slope (the diffuser's fall-off, a halo gradient) before the search.
+    tc = t - t.mean()
+    slope = float(np.dot(tc, prof)) / float(np.dot(tc, tc))
+    y = prof - prof.mean() - slope * tc
+    freqs, power = _spectrum(y)
+    usable = np.nonzero((freqs >= 1.0 / n) & (freqs <= 0.45))[0]
+    if usable.size < 3:
+        return StripeReading(None, "too_few_periods")
+    # Harmonic sum on the FFT grid: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k.
+    harmonic = power[usable].copy()
+    for k, weight in ((2, 0.5), (3, 1.0 / 3.0)):
+        idx = k * usable
+        ok = idx < power.size
+        harmonic[ok] += weight * power[idx[ok]]
+    i = int(usable[int(np.argmax(harmonic))])
+    f = float(freqs[i])
+    if 0 < i < power.size - 1:
+        a, b, c = power[i - 1], power[i], power[i + 1]
+        denom = a - 2 * b + c
+        if denom < 0:
+            f += float(np.clip(0.5 * (a - c) / denom, -1.0, 1.0)) * float(freqs[1])
+    # Washed out first: a flat profile has no period worth counting.
+    if depth < MIN_DEPTH or hi - lo < 6.0:
+        return StripeReading(None, "washed_out", f * n, depth)
+    if f * n < 0.8 * MIN_PERIODS:
+        return StripeReading(None, "too_few_periods", f * n, depth)
+    f = _refine(y, f)
+    periods = f * n
+    r2 = _harmonic_r2(y, f)
+    if periods < MIN_PERIODS:
+        return StripeReading(None, "too_few_periods", periods, depth, r2)
+    if r2 < MIN_R2:
+        return StripeReading(None, "not_periodic", periods, depth, r2)
+    period_rows = 1.0 / f
+    whole = int(math.floor(periods)) * period_rows
+    span = prof[: max(2, int(round(whole)))]
+    mid = 0.5 * (lo + hi)
+    duty = float(np.mean(span > mid))
+    z = (prof - lo) / max(hi - lo, 1e-6)
+    squareness = float(np.mean((z < 0.2) | (z > 0.8)))
+    # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
+    # cannot pass for one however blurred; near 50 % only its flat tops tell.
+    modulation = "pwm" if abs(duty - 0.5) > 0.12 or squareness >= PWM_SQUARENESS else "sin"
+    if modulation == "sin":
+        duty = 0.5
+    elif camera.exposure_us:
+        duty = _unblur_duty(duty, float(camera.exposure_us) / (period_rows * float(camera.row_time_us)), lo, hi, bg)
+    frequency = 1e6 / (period_rows * float(camera.row_time_us))
+    confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
+    fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
+    return StripeReading(fp, None, periods, depth, r2)
+
+
+def _unblur_duty(measured: float, e: float, lo: float, hi: float, background: float) -> float:
+    """Undo the exposure's blur on a PWM's bright fraction, where the profile allows.
+
+    A row averages the light over an exposure of ``e`` periods. While ``e`` is below
+    both the on and the off time the profile still reaches both levels and the
+    middle crossing gives the duty exactly. Past the off time the dark dips no
+    longer reach the floor and every dip reads ``e`` wide (bright fraction 1 − e),
+    but the depth of the dip tells: ``lo = on − (1 − D)/e · (on − off)``, the off
+    level being the unlit ceiling. (Past the on time, by symmetry, the pulses never
+    reach the on level, which is unknown: that case is left as measured.)
+    """
+    if not 0.0 < e < 1.0 or hi - background <= 0:
+        return measured
+    if abs(measured - (1.0 - e)) < 0.08 and measured > 0.5:
+        dip = (hi - lo) / (hi - background)  # how far the dip falls towards the floor
+        return float(np.clip(1.0 - e * dip, 0.0, 1.0))
+    return measured
+
+
+def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 9, rounds: int = 2) -> float:
+    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``.
+
+    The periodogram peak is biased when only two or three periods are in view;
+    a least-squares fit is not. All candidate frequencies are fitted at once
+    (batched normal equations).
+    """
+    t = np.arange(y.size, dtype=np.float64)
+    for _ in range(rounds):
+        grid = f * (1.0 + np.linspace(-span, span, steps))
+        cols = [np.ones((steps, y.size))]
+        for k in (1, 2, 3):
+            phase = 2 * np.pi * k * grid[:, None] * t[None, :]
+            keep = (k * grid < 0.5)[:, None]
+            cols += [np.cos(phase) * keep, np.sin(phase) * keep]
+        a = np.stack(cols, axis=2)  # steps × n × 7
+        ata = np.einsum("sni,snj->sij", a, a) + 1e-9 * np.eye(7)
+        aty = np.einsum("sni,n->si", a, y)
+        coef = np.linalg.solve(ata, aty[:, :, None])[:, :, 0]
+        explained = np.einsum("si,si->s", coef, aty)
+        f = float(grid[int(np.argmax(explained))])
+        span /= steps / 2.0
+    return f
+
+
+def _harmonic_r2(y: np.ndarray, f: float, harmonics: int = 3) -> float:
+    """Share of the detrended profile's variance a 3-harmonic series at ``f`` explains."""
+    t = np.arange(y.size, dtype=np.float64)
+    cols = [np.ones_like(t)]
+    for k in range(1, harmonics + 1):
+        if k * f >= 0.5:
+            break
+        cols += [np.cos(2 * np.pi * k * f * t), np.sin(2 * np.pi * k * f * t)]
+    a = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    resid = y - a @ coef
+    total = float(np.sum((y - y.mean()) ** 2))
+    return 0.0 if total <= 0 else float(1.0 - np.sum(resid**2) / total)

@@ -1,0 +1,190 @@
+"""Captures: a frame (uploaded or fetched from the robot) through the pipeline, kept with its result.
+
+The API creates a pending capture and a Celery task runs it (``run_capture``);
+periodic fetching re-schedules itself per robot. Every outcome is traced.
+"""
+
+from __future__ import annotations
+
+import math
+
+from django.core.files.base import ContentFile
+from django.db import transaction
+from django.utils import timezone
+
+from configs.choices import Modulation
+from configs.services import current_lights
+from detection.annotate import annotate, encode_png
+from detection.camera import Camera
+from detection.choices import CaptureSource, CaptureState
+from detection.imageio import ImageError, decode_image
+from detection.lights import NodeLight
+from detection.models import Capture, Robot
+from detection.pipeline import process_frame
+from detection.robot_client import RobotClient, RobotError
+from nodes.models import Testbed
+from vlp_site.trace.choices import Level
+from vlp_site.trace.services import emit
+
+CAMERA_FIELDS = ("focal_px", "cx", "cy", "row_time_us", "height_m", "exposure_us")
+
+
+def node_lights(testbed: Testbed) -> list[NodeLight]:
+    """The testbed's lit nodes of known ceiling position, with the light each currently shows.
+
+    The frequency is what the node reported it generates when it did, else the
+    requested one; a sine's bright fraction is one half.
+    """
+    lights = []
+    for row in current_lights(testbed).values():
+        node = row.node
+        if row.modulation == Modulation.OFF or node.x is None or node.y is None:
+            continue
+        frequency = row.achieved_frequency_hz or row.frequency_hz
+        duty = row.duty_cycle_pct / 100 if row.modulation == Modulation.PWM else 0.5
+        lights.append(NodeLight(node.name, node.x, node.y, row.modulation, float(frequency), duty))
+    return sorted(lights, key=lambda light: light.name)
+
+
+def robot_client(robot: Robot) -> RobotClient:
+    return RobotClient(robot.base_url)
+
+
+def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):
+    """Keep an uploaded frame as a pending capture; refuse what is not a decodable image."""
+    decode_image(data, filename)  # raises ImageError with a message naming the file
+    capture = Capture(testbed=testbed, source=CaptureSource.UPLOAD, created_by=_user(user), detector=detector,
+                      camera={k: v for k, v in camera.items() if k in CAMERA_FIELDS and v is not None})
+    capture.frame.save(filename or "frame.png", ContentFile(data), save=False)
+    capture.save()
+    _enqueue(capture)
+    return capture
+
+
+def create_robot_capture(*, testbed: Testbed, user, detector: str = "") -> Capture:
+    """A pending capture whose frame the worker fetches from the testbed's robot."""
+    if not Robot.objects.filter(testbed=testbed).exists():
+        raise RobotError(f"testbed {testbed.slug} has no robot; set its address first")
+    capture = Capture.objects.create(testbed=testbed, source=CaptureSource.ROBOT, created_by=_user(user), detector=detector)
+    _enqueue(capture)
+    return capture
+
+
+def _enqueue(capture: Capture) -> None:
+    from detection.tasks import run_capture_task
+
+    transaction.on_commit(lambda: run_capture_task.delay(capture.pk))
+
+
+def run_capture(capture_id: int) -> Capture | None:
+    """Fetch (for a robot capture), detect, identify, localise, annotate; idempotent."""
+    capture = Capture.objects.select_related("testbed").filter(pk=capture_id).first()
+    if capture is None or capture.state != CaptureState.PENDING:
+        return capture
+    try:
+        image = _frame_of(capture)
+        camera = Camera(**{key: capture.camera.get(key) for key in CAMERA_FIELDS})
+        frame = process_frame(image, camera, node_lights(capture.testbed), capture.detector or None)
+    except (RobotError, ImageError, ValueError, KeyError) as exc:
+        return _fail(capture, str(exc))
+    result = frame.to_dict(image=capture.frame.name)
+    capture.annotated.save(f"capture-{capture.pk}-annotated.png", ContentFile(encode_png(annotate(image, result))), save=False)
+    updated = Capture.objects.filter(pk=capture.pk, state=CaptureState.PENDING).update(
+        state=CaptureState.DONE, result=result, elapsed_ms=frame.elapsed_ms, detector=frame.detector,
+        annotated=capture.annotated.name, frame=capture.frame.name, camera=capture.camera, finished_at=timezone.now(),
+    )
+    if updated:
+        emit(capture.testbed, "capture.done", _summary(capture, result), data={"capture": capture.pk, **_brief(result)},
+             actor=capture.created_by)
+    capture.refresh_from_db()
+    return capture
+
+
+def _frame_of(capture: Capture):
+    if capture.source == CaptureSource.ROBOT and not capture.frame:
+        robot = Robot.objects.get(testbed=capture.testbed)
+        fetched = robot_client(robot).fetch_frame()
+        image = fetched.image()
+        capture.camera = {**fetched.camera(robot.height_m).to_dict(), "height_m": robot.height_m}
+        extension = "jpg" if "jpeg" in fetched.content_type else "png"
+        capture.frame.save(f"capture-{capture.pk}.{extension}", ContentFile(fetched.data), save=False)
+        Robot.objects.filter(pk=robot.pk).update(last_fetch_at=timezone.now(), last_error="")
+        return image
+    with capture.frame.open("rb") as handle:
+        return decode_image(handle.read(), capture.frame.name)
+
+
+def _fail(capture: Capture, reason: str) -> Capture:
+    updated = Capture.objects.filter(pk=capture.pk, state=CaptureState.PENDING).update(
+        state=CaptureState.FAILED, reason=reason, finished_at=timezone.now(), frame=capture.frame.name or "",
+        camera=capture.camera,
+    )
+    if capture.source == CaptureSource.ROBOT:
+        Robot.objects.filter(testbed=capture.testbed).update(last_error=reason)
+    if updated:
+        emit(capture.testbed, "capture.failed", f"Capture #{capture.pk} failed: {reason}", level=Level.WARNING,
+             data={"capture": capture.pk}, actor=capture.created_by)
+    capture.refresh_from_db()
+    return capture
+
+
+def _brief(result: dict) -> dict:
+    return {
+        "detections": len(result["detections"]),
+        "nodes": [d["node"] for d in result["detections"] if d.get("node")],
+        "pose": result.get("pose"),
+    }
+
+
+def _summary(capture: Capture, result: dict) -> str:
+    brief = _brief(result)
+    names = ", ".join(brief["nodes"]) or "none identified"
+    pose = brief["pose"]
+    where = (
+        f"; robot at x={pose['x']:.3f} m, y={pose['y']:.3f} m, yaw={math.degrees(pose['yaw']):.1f}°" if pose else ""
+    )
+    return f"Capture #{capture.pk}: {brief['detections']} node(s) found ({names}){where}."
+
+
+# --- periodic fetching
+
+
+@transaction.atomic
+def start_periodic(robot: Robot, period_s: float, *, user) -> Robot:
+    """Fetch and detect every ``period_s`` seconds until stopped (one chain per robot)."""
+    robot = Robot.objects.select_for_update().get(pk=robot.pk)
+    robot.fetch_period_s = period_s
+    robot.fetch_generation += 1
+    robot.full_clean()
+    robot.save(update_fields=["fetch_period_s", "fetch_generation"])
+    from detection.tasks import periodic_fetch_task
+
+    generation = robot.fetch_generation
+    transaction.on_commit(lambda: periodic_fetch_task.delay(robot.pk, generation))
+    emit(robot.testbed, "robot.periodic_started", f"Fetching a frame every {period_s:g} s.", actor=user,
+         data={"period_s": period_s})
+    return robot
+
+
+@transaction.atomic
+def stop_periodic(robot: Robot, *, user) -> Robot:
+    robot = Robot.objects.select_for_update().get(pk=robot.pk)
+    robot.fetch_period_s = None
+    robot.fetch_generation += 1
+    robot.save(update_fields=["fetch_period_s", "fetch_generation"])
+    emit(robot.testbed, "robot.periodic_stopped", "Periodic fetching stopped.", actor=user)
+    return robot
+
+
+def periodic_tick(robot_id: int, generation: int) -> float | None:
+    """One periodic fetch; returns the delay before the next, or None when this chain is over."""
+    robot = Robot.objects.select_related("testbed").filter(pk=robot_id).first()
+    if robot is None or robot.fetch_generation != generation or robot.fetch_period_s is None:
+        return None
+    capture = Capture.objects.create(testbed=robot.testbed, source=CaptureSource.ROBOT)
+    run_capture(capture.pk)
+    return robot.fetch_period_s
+
+
+def _user(user):
+    return user if getattr(user, "is_authenticated", False) else None

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+
+from detection.camera import Pose
+from detection.detectors import available, get_detector
+from detection.detectors.blob import fit_circle, fit_circles
+from detection.lights import NodeLight
+from detection.render.frame import Optics
+from detection.tests import frames
+
+
+def best_iou(dets, box):
+    return max((frames.iou(d.bbox, box) for d in dets), default=0.0)
+
+
+def test_the_registry_offers_ours_first_and_the_thesis_pipeline():
+    assert available()[0] == "blob"
+    assert "cht" in available()
+
+
+def test_an_unknown_detector_name_lists_the_choices():
+    with pytest.raises(KeyError, match="blob"):
+        get_detector("yolo")
+
+
+@pytest.mark.parametrize("name", ["blob", "cht"])
+def test_both_detectors_find_three_whole_nodes(name):
+    image, objects, _ = frames.render(
+        [frames.node_source(n) for n in frames.THREE_NODES], level=600.0, cam=frames.camera(exposure_us=3000.0)
+    )
+    dets = get_detector(name).detect(image)
+    assert len(dets) == 3
+    for o in objects:
+        assert best_iou(dets, o["bbox"]) > 0.75
+
+
+def test_blob_puts_the_centre_within_a_quarter_pixel():
+    image, objects, _ = frames.render(
+        [frames.node_source(n) for n in frames.THREE_NODES], level=600.0, cam=frames.camera(exposure_us=3000.0)
+    )
+    dets = get_detector("blob").detect(image)
+    for o in objects:
+        d = min(dets, key=lambda d: np.hypot(d.cx - o["center"][0], d.cy - o["center"][1]))
+        assert np.hypot(d.cx - o["center"][0], d.cy - o["center"][1]) < 0.25
+        assert abs(d.radius - o["radius"]) < 0.6
+
+
+def test_blob_recovers_the_whole_circle_of_a_node_cut_by_the_edge():
+    node = NodeLight("A", 0.0, 0.0, "pwm", 1000.0, 0.5)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node)], pose=Pose(0.62, 0.0, 0.0), level=600.0, cam=frames.camera(exposure_us=3000.0)
+    )
+    (det,) = get_detector("blob").detect(image)
+    assert det.cx < 10 and abs(det.cx - obj["center"][0]) < 1.0 and abs(det.radius - obj["radius"]) < 1.0
+    assert det.bbox[0] == 0.0 and frames.iou(det.bbox, obj["bbox"]) > 0.8
+
+
+def test_blob_joins_the_stripes_of_a_node_crossed_by_wide_dark_stripes():
+    # 600 Hz at 40 % duty, 30 µs rows: 22-row bright and 33-row dark stripes
+    # across a 50-row node, so its light falls into separate bands.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 600.0, 0.4)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, phase=0.55)], level=400.0, cam=frames.camera(exposure_us=50.0)
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 1
+    assert frames.iou(dets[0].bbox, obj["bbox"]) > 0.7
+
+
+def test_blob_parts_two_nodes_joined_by_their_halos():
+    a = NodeLight("A", -0.028, 0.0, "pwm", 1000.0, 0.5)
+    b = NodeLight("B", 0.085, 0.0, "pwm", 2000.0, 0.5)
+    optics = Optics(halo_fraction=0.15, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
+    image, objects, _ = frames.render(
+        [frames.node_source(a), frames.node_source(b)],
+        level=700.0,
+        optics=optics,
+        cam=frames.camera(exposure_us=3000.0),
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 2
+    for o in objects:
+        assert best_iou(dets, o["bbox"]) > 0.6
+
+
+def test_blob_is_not_fooled_by_a_panel_a_tube_or_a_soft_reflection():
+    sources = [
+        frames.node_source(frames.THREE_NODES[0]),
+        frames.panel(0.25, -0.1, 0.1, 0.06, angle=0.4),
+        frames.panel(0.05, 0.22, 0.12, 0.015, angle=0.0),
+        frames.reflection(-0.05, 0.05),
+    ]
+    image, (obj,), _ = frames.render(sources, level=500.0, cam=frames.camera(exposure_us=2000.0))
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 1
+    assert frames.iou(dets[0].bbox, obj["bbox"]) > 0.75
+
+
+def test_blob_finds_nothing_in_an_empty_noisy_ceiling():
+    image, _, _ = frames.render([], optics=Optics(read_noise_dn=4.0, background_dn=40.0, jpeg_quality=60))
+    assert get_detector("blob").detect(image) == []
+
+
+def test_detectors_accept_colour_and_grey_frames_alike():
+    image, _, _ = frames.render([frames.node_source(frames.THREE_NODES[1])], level=500.0)
+    grey = image[:, :, 1].copy()
+    det = get_detector("blob")
+    assert len(det.detect(image)) == len(det.detect(grey)) == 1
+
+
+def test_the_circle_fit_shrugs_off_outliers():
+    rng = np.random.default_rng(0)
+    t = rng.uniform(0, 2 * np.pi, 80)
+    xs, ys = 50 + 20 * np.cos(t) + rng.normal(0, 0.2, 80), 40 + 20 * np.sin(t) + rng.normal(0, 0.2, 80)
+    xs[:8] += 9.0  # a tenth of the points on something else
+    fit = fit_circle(xs, ys)
+    assert abs(fit.cx - 50) < 0.3 and abs(fit.cy - 40) < 0.3 and abs(fit.r - 20) < 0.3
+    assert 0.85 < fit.inliers < 0.95
+
+
+def test_batched_circle_fits_match_one_by_one_fits():
+    rng = np.random.default_rng(1)
+    groups, xs, ys = [], [], []
+    for k, (cx, cy, r) in enumerate([(10, 10, 5), (100, 50, 30), (40, 80, 12)]):
+        t = rng.uniform(0, np.pi, 40)  # half circles: Gauss–Newton has work to do
+        xs.append(cx + r * np.cos(t) + rng.normal(0, 0.3, 40))
+        ys.append(cy + r * np.sin(t) + rng.normal(0, 0.3, 40))
+        groups.append(np.full(40, k))
+    batch = fit_circles(np.concatenate(xs), np.concatenate(ys), np.concatenate(groups), 3)
+    for k in range(3):
+        one = fit_circle(xs[k], ys[k])
+        assert np.allclose([batch[k].cx, batch[k].cy, batch[k].r], [one.cx, one.cy, one.r])

@@ -1,0 +1,61 @@
+import pytest
+
+from detection.detectors import get_detector
+from detection.fingerprint import read_stripes
+from detection.lights import NodeLight
+from detection.tests import frames
+
+
+def reading(node: NodeLight, row_time_us=20.0, exposure_us=60.0, level=400.0, radius_m=0.06, phase=0.3):
+    cam = frames.camera(row_time_us=row_time_us, exposure_us=exposure_us)
+    image, _, _ = frames.render([frames.node_source(node, phase=phase, radius_m=radius_m)], cam=cam, level=level)
+    dets = get_detector("blob").detect(image)
+    if not dets:
+        return None  # the node was dark in all its rows
+    (det,) = dets
+    return read_stripes(image[:, :, 1], det, cam.resolved(640, 480))
+
+
+@pytest.mark.parametrize(("frequency", "duty"), [(2000.0, 0.3), (3000.0, 0.5), (4500.0, 0.7)])
+def test_it_reads_the_frequency_and_duty_cycle_of_a_pwm_node(frequency, duty):
+    r = reading(NodeLight("A", 0.0, 0.0, "pwm", frequency, duty), level=200.0)
+    assert r.fingerprint is not None, r.reason
+    assert r.fingerprint.modulation == "pwm"
+    assert r.fingerprint.frequency_hz == pytest.approx(frequency, rel=0.03)
+    assert r.fingerprint.duty_cycle == pytest.approx(duty, abs=0.08)
+    assert 0.0 < r.fingerprint.confidence <= 1.0
+
+
+def test_saturation_biases_the_duty_cycle_by_at_most_exposure_over_period():
+    # 4000 Hz, 20 µs rows: 12.5 rows a period; a 60 µs exposure is 3 rows of it.
+    r = reading(NodeLight("A", 0.0, 0.0, "pwm", 4000.0, 0.5), level=900.0)
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(4000.0, rel=0.03)
+    assert 0.5 - 0.02 <= r.fingerprint.duty_cycle <= 0.5 + 3 / 12.5
+
+
+def test_it_tells_a_sine_from_a_pwm():
+    r = reading(NodeLight("S", 0.0, 0.0, "sin", 2500.0, 0.5), level=200.0)
+    assert r.fingerprint is not None, r.reason
+    assert r.fingerprint.modulation == "sin"
+    assert r.fingerprint.frequency_hz == pytest.approx(2500.0, rel=0.03)
+
+
+def test_it_answers_unknown_when_fewer_than_two_periods_cross_the_node():
+    # 300 Hz with 20 µs rows: 167 rows a period across a 60-row node. Whatever the
+    # phase, the reading never guesses; where an edge crosses the node it says why.
+    readings = [reading(NodeLight("A", 0.0, 0.0, "pwm", 300.0, 0.5), phase=p) for p in (0.0, 0.2, 0.4, 0.6, 0.8)]
+    reasons = {r.reason for r in readings if r is not None}
+    assert "too_few_periods" in reasons
+    assert reasons <= {"too_few_periods", "washed_out"}
+
+
+def test_it_answers_unknown_when_a_long_exposure_washes_the_stripes_out():
+    r = reading(NodeLight("A", 0.0, 0.0, "pwm", 2000.0, 0.5), exposure_us=5000.0, level=300.0)
+    assert r.fingerprint is None and r.reason == "washed_out"
+
+
+def test_without_a_row_time_there_is_no_fingerprint():
+    image, _, _ = frames.render([frames.node_source(frames.THREE_NODES[0])])
+    (det,) = get_detector("blob").detect(image)
+    r = read_stripes(image[:, :, 1], det, frames.camera(row_time_us=None))
+    assert r.fingerprint is None and r.reason == "no_row_time"

@@ -1,0 +1,48 @@
+from detection.detectors.base import Detection
+from detection.identify import FORBIDDEN, Tolerance, identify, pair_cost
+from detection.lights import Fingerprint, NodeLight
+
+NODES = [
+    NodeLight("A", 0, 0, "pwm", 1000.0, 0.5),
+    NodeLight("B", 1, 0, "pwm", 2000.0, 0.3),
+    NodeLight("C", 0, 1, "sin", 3000.0, 0.5),
+]
+
+
+def det(fp: Fingerprint | None) -> Detection:
+    return Detection(0.0, 0.0, 10.0, 1.0, (0, 0, 20, 20), fingerprint=fp)
+
+
+def test_it_identifies_three_nodes_by_their_lights():
+    dets = [
+        det(Fingerprint("sin", 2950.0, 0.5)),
+        det(Fingerprint("pwm", 1010.0, 0.52)),
+        det(Fingerprint("pwm", 1985.0, 0.33)),
+    ]
+    identify(dets, NODES)
+    assert [d.node for d in dets] == ["C", "A", "B"]
+
+
+def test_two_detections_never_share_a_node():
+    dets = [det(Fingerprint("pwm", 1000.0, 0.5)), det(Fingerprint("pwm", 1030.0, 0.45))]
+    identify(dets, NODES)
+    assert dets[0].node == "A" and dets[1].node is None
+
+
+def test_it_rejects_a_match_outside_tolerance():
+    dets = [det(Fingerprint("pwm", 1200.0, 0.5)), det(Fingerprint("pwm", 2000.0, 0.7))]
+    identify(dets, NODES)
+    assert [d.node for d in dets] == [None, None]
+
+
+def test_a_sine_read_as_pwm_still_matches_but_costs_more():
+    node = NODES[2]
+    same = pair_cost(Fingerprint("sin", 3000.0, 0.5), node)
+    crossed = pair_cost(Fingerprint("pwm", 3000.0, 0.6), node)
+    assert same < crossed < FORBIDDEN
+
+
+def test_a_detection_without_fingerprint_stays_unknown():
+    dets = [det(None)]
+    identify(dets, NODES, Tolerance())
+    assert dets[0].node is None

@@ -1,0 +1,70 @@
+import json
+import math
+
+from detection.camera import Pose, wrap_angle
+from detection.pipeline import process_frame
+from detection.tests import frames
+
+NODES = [
+    frames.NodeLight("A", -0.25, -0.15, "pwm", 2500.0, 0.5),
+    frames.NodeLight("B", 0.20, -0.10, "pwm", 3500.0, 0.3),
+    frames.NodeLight("C", 0.00, 0.20, "sin", 5000.0, 0.5),
+]
+POSE = Pose(0.03, -0.02, 0.4)
+
+
+def rendered():
+    cam = frames.camera(row_time_us=20.0, exposure_us=60.0)
+    image, objects, _ = frames.render(
+        [frames.node_source(n, radius_m=0.06) for n in NODES], pose=POSE, cam=cam, level=200.0
+    )
+    return image, cam, objects
+
+
+def test_it_finds_fingerprints_identifies_and_locates_the_camera():
+    image, cam, _ = rendered()
+    result = process_frame(image, cam, NODES)
+    assert sorted(d.node for d in result.detections) == ["A", "B", "C"]
+    pose = result.pose.pose
+    assert math.hypot(pose.x - POSE.x, pose.y - POSE.y) < 0.003
+    assert abs(math.degrees(wrap_angle(pose.yaw - POSE.yaw))) < 0.5
+    assert result.pose.residual_px < 1.0
+
+
+def test_its_result_is_the_detect_json_contract():
+    image, cam, _ = rendered()
+    out = json.loads(json.dumps(process_frame(image, cam, NODES).to_dict("frame.png")))
+    assert set(out) == {"image", "width", "height", "elapsed_ms", "detections", "pose"}
+    assert (out["image"], out["width"], out["height"]) == ("frame.png", 640, 480)
+    assert out["elapsed_ms"] > 0
+    det = out["detections"][0]
+    assert set(det) == {"bbox", "center", "radius", "score", "fingerprint", "node"}
+    assert len(det["bbox"]) == 4 and len(det["center"]) == 2
+    assert set(det["fingerprint"]) == {"modulation", "frequency_hz", "duty_cycle"}
+    assert 0.0 <= det["fingerprint"]["duty_cycle"] <= 1.0
+    assert set(out["pose"]) == {"x", "y", "yaw", "residual_px"}
+
+
+def test_without_a_row_time_nodes_or_camera_it_says_less():
+    image, cam, _ = rendered()
+    bare = process_frame(image).to_dict()
+    assert bare["pose"] is None and all(d["fingerprint"] is None and d["node"] is None for d in bare["detections"])
+    no_nodes = process_frame(image, cam).to_dict()
+    assert no_nodes["pose"] is None and all(d["node"] is None for d in no_nodes["detections"])
+    assert all(d["fingerprint"] for d in no_nodes["detections"])
+
+
+def test_boxes_are_clipped_to_the_frame():
+    image, objects, _ = frames.render(
+        [frames.node_source(NODES[0])], pose=Pose(NODES[0].x + 0.62, NODES[0].y, 0.0), level=500.0
+    )
+    (det,) = process_frame(image).to_dict()["detections"]
+    x, y, w, h = det["bbox"]
+    assert x == 0.0 and w > 0 and x + w <= 640 and y >= 0 and y + h <= 480
+    assert det["center"][0] < 10
+
+
+def test_the_thesis_detector_runs_the_same_pipeline():
+    image, cam, _ = rendered()
+    result = process_frame(image, cam, NODES, detector="cht")
+    assert result.detector == "cht" and result.detections
