@@ -31,9 +31,9 @@ migrate: install ## Apply database migrations
 demo: migrate ## Create the demo testbed and print the demo login
 	$(PY) manage.py seed_demo
 
-run: demo ## Run the platform on embedded defaults at http://$(HOST):$(PORT)
+run: demo ## Run the whole platform (web, worker, listener, embedded brokers, virtual network server)
 	@echo "Serving the platform at http://$(HOST):$(PORT)  (API docs: /api/docs/, admin: /admin/)"
-	$(VENV)/bin/uvicorn vlp_site.asgi:application --host $(HOST) --port $(PORT) --lifespan off
+	$(PY) manage.py run_platform --host $(HOST) --port $(PORT)
 
 test: test-python test-firmware ## Run every test (Python on $$DATABASE_URL or SQLite, then the firmware checks)
 
@@ -47,7 +47,8 @@ lint: install-dev ## Check style with ruff
 	$(VENV)/bin/ruff check .
 
 bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
-	$(PY) bench/api_bench.py
+	@if [ -f bench/api_bench.py ]; then $(PY) bench/api_bench.py; fi
+	$(PY) bench/delivery_bench.py
 
 clean: ## Remove the virtual environment, the local database and build output
 	rm -rf $(VENV) var firmware/build

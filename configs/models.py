@@ -48,7 +48,15 @@ class NodeConfiguration(models.Model):
     ``downlink_id`` is our id of the downlink; network servers echo it in their
     acknowledgements. ``achieved_frequency_mhz`` is what the node reported it
     generates. The state moves only forward, by conditional UPDATEs, each
-    stamping its own time.
+    stamping its own time (one exception: a publish the broker never accepted
+    puts the row back to queued, with the error in ``reason`` and a new
+    ``expected_send_at`` for the next attempt).
+
+    ``expected_send_at`` is when the downlink is planned to leave for the network
+    server, paced by the gateway's duty cycle (``configs.pacing``);
+    ``airtime_ms`` is its time on air at the testbed's RX2 data rate;
+    ``report_event_id`` is the network server's id of the uplink that reported
+    the outcome, so a duplicate of that uplink changes nothing.
     """
 
     configuration = models.ForeignKey(Configuration, on_delete=models.CASCADE, related_name="node_configurations")
@@ -69,17 +77,29 @@ class NodeConfiguration(models.Model):
     sent_at = models.DateTimeField(null=True, blank=True)
     applied_at = models.DateTimeField(null=True, blank=True)
     failed_at = models.DateTimeField(null=True, blank=True)
+    expected_send_at = models.DateTimeField("expected send time", null=True, blank=True)
+    airtime_ms = models.FloatField("time on air (ms)", null=True, blank=True)
+    attempts = models.PositiveSmallIntegerField(default=0, help_text="Publish attempts the broker did not accept.")
+    report_event_id = models.CharField(max_length=100, blank=True, default="")
 
     class Meta:
         ordering = ["-queued_at", "-pk"]
         # Serves "each node's newest row" (current and intended lights).
-        indexes = [models.Index(fields=["node", "-queued_at", "-id"], name="nodeconfig_node_newest_first")]
+        indexes = [
+            models.Index(fields=["node", "-queued_at", "-id"], name="nodeconfig_node_newest_first"),
+            # Serves the pacing (a testbed's latest planned send) and the sweeps of overdue rows.
+            models.Index(fields=["state", "expected_send_at"], name="nodeconfig_state_send_time"),
+            models.Index(fields=["expected_send_at"], name="nodeconfig_send_time"),
+        ]
         constraints = [
             models.UniqueConstraint(fields=["configuration", "node"], name="nodeconfig_one_per_node_and_configuration"),
             models.CheckConstraint(condition=Q(state__in=State.values), name="nodeconfig_state_valid"),
             models.CheckConstraint(condition=Q(modulation__in=Modulation.values), name="nodeconfig_modulation_valid"),
             models.CheckConstraint(
                 condition=~Q(state=State.FAILED) | ~Q(reason=""), name="nodeconfig_failed_has_reason"
+            ),
+            models.UniqueConstraint(
+                fields=["report_event_id"], condition=~Q(report_event_id=""), name="nodeconfig_report_event_once"
             ),
         ]
 
@@ -92,6 +112,11 @@ class NodeConfiguration(models.Model):
         return light_from_parameters(
             self.modulation, self.frequency_hz, self.duty_cycle_pct, self.amplitude_pct, self.phase_deg
         )
+
+    @property
+    def next_attempt_at(self):
+        """When a publish the broker refused is tried again (None unless one is pending)."""
+        return self.expected_send_at if self.state == State.QUEUED and self.attempts else None
 
     @property
     def achieved_frequency_hz(self) -> float | None:

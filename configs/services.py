@@ -9,13 +9,16 @@ node rows are saved in one transaction: all or nothing.
 
 from __future__ import annotations
 
+import datetime as dt
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 from django.db import transaction
 from django.db.models import OuterRef, Subquery
+from django.utils import timezone
 
-from configs import codec
+from configs import codec, delivery, pacing, tasks
 from configs.choices import PARAMETERS, PENDING_STATES, Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration, describe, light_from_parameters
 from nodes.models import Node, Testbed
@@ -203,16 +206,24 @@ def create_configuration(
             note=note,
             **{key: value for key, value in base.items() if key in PARAMETERS[Modulation(modulation)]},
         )
-        NodeConfiguration.objects.bulk_create(
+        payloads = [codec.encode_light(light) for _, light, _ in planned]
+        try:
+            slots = pacing.plan(testbed, [len(payload) for payload in payloads])
+        except ValueError as exc:  # a payload too long for the data rate, or a data rate the region lacks
+            errors.add("nodes", f"Cannot send to testbed {testbed.slug}: {exc}.")
+            errors.raise_if_any()
+        rows = NodeConfiguration.objects.bulk_create(
             NodeConfiguration(
                 configuration=configuration,
                 node=node,
                 position=index,
                 modulation=modulation,
-                payload=codec.encode_light(light),
+                payload=payload,
+                expected_send_at=slot.send_at,
+                airtime_ms=slot.airtime_ms,
                 **values,
             )
-            for index, (node, light, values) in enumerate(planned)
+            for index, ((node, light, values), payload, slot) in enumerate(zip(planned, payloads, slots, strict=True))
         )
         emit(
             testbed,
@@ -221,7 +232,42 @@ def create_configuration(
             actor=user,
             data={"configuration": configuration.pk, "nodes": [node.dev_eui for node in nodes]},
         )
+        emit(
+            testbed,
+            "configuration.scheduled",
+            _schedule_summary(configuration, testbed, slots),
+            actor=user,
+            data={
+                "configuration": configuration.pk,
+                "expected_completion_at": slots[-1].send_at.isoformat() if slots else None,
+                "node_configurations": [
+                    {"id": row.pk, "dev_eui": node.dev_eui, "expected_send_at": row.expected_send_at.isoformat()}
+                    for row, (node, _, _) in zip(rows, planned, strict=True)
+                ],
+            },
+        )
+        # One delivery task per node, once the rows are visible to the worker.
+        transaction.on_commit(partial(tasks.enqueue, [(row.pk, row.expected_send_at) for row in rows]))
     return configuration
+
+
+def _schedule_summary(configuration: Configuration, testbed: Testbed, slots: list[pacing.Slot]) -> str:
+    if not slots:
+        return f"Configuration #{configuration.pk}: nothing to send."
+    rate = pacing.downlink_data_rate(testbed)
+    end = slots[-1].send_at + dt.timedelta(milliseconds=slots[-1].airtime_ms)
+    duty = pacing.duty_cycle(testbed)
+    paced = f"paced by the gateway's {duty:.0%} duty cycle" if duty < 1 else "one after another"
+    return (
+        f"Configuration #{configuration.pk}: {len(slots)} downlink(s) at {testbed.region} {rate}, "
+        f"{slots[0].airtime_ms:.0f} ms on air each, {paced}; expected through by "
+        f"{timezone.localtime(end).strftime('%H:%M:%S')}."
+    )
+
+
+def cancel_configuration(configuration: Configuration, *, user) -> delivery.Cancelled:
+    """Cancel the configuration's node configurations that are still queued."""
+    return delivery.cancel(configuration, user=user)
 
 
 def _summary(configuration: Configuration, planned) -> str:

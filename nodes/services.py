@@ -6,13 +6,25 @@ client of the platform behaves the same way.
 
 from __future__ import annotations
 
+import logging
+
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 
 from nodes.choices import Role
 from nodes.models import Membership, Node, Testbed
+from nodes.network_servers import (
+    Device,
+    DeviceRefused,
+    NetworkServerError,
+    NotConfigured,
+    get_network_server,
+    normalize_app_key,
+)
 from vlp_site.trace.choices import Level
 from vlp_site.trace.services import emit
+
+logger = logging.getLogger("vlp.nodes")
 
 NODE_FIELDS = ("name", "dev_eui", "join_eui", "description", "x", "y", "z", "enabled")
 
@@ -64,17 +76,76 @@ def update_node(node: Node, *, user, **fields) -> Node:
     return node
 
 
+def create_node(*, testbed: Testbed, user, app_key: str, **fields) -> Node:
+    """Create the device in the network server and the node in our inventory, in one request.
+
+    Everything is validated first. If the network server refuses, nothing is saved
+    (``ValidationError`` on ``network_server``, or ``NetworkServerUnavailable``); if
+    our save fails after the network server accepted, the device is deleted from it
+    again. The AppKey goes to the network server and nowhere else: it is not stored,
+    logged or traced.
+    """
+    node = Node(testbed=testbed, created_by=user if getattr(user, "is_authenticated", False) else None, **fields)
+    node.full_clean()
+    try:
+        app_key = normalize_app_key(app_key)
+    except ValueError as exc:
+        raise ValidationError({"app_key": [str(exc)]}) from None
+    ns = get_network_server()
+    try:
+        application_id = ns.application_id(testbed)
+        ns.create_device(
+            Device(application_id, node.dev_eui, node.name, join_eui=node.join_eui, description=node.description),
+            app_key,
+        )
+    except (DeviceRefused, NotConfigured) as exc:
+        raise ValidationError({"network_server": [str(exc)]}) from None
+    try:
+        with transaction.atomic():
+            _save_validated(node)
+            emit(
+                testbed,
+                "node.created",
+                f"Node {node.name} ({node.dev_eui}) created in the network server ({ns.name}) and the inventory.",
+                actor=user,
+                data={"dev_eui": node.dev_eui, "network_server": ns.name},
+            )
+    except Exception:
+        try:
+            ns.delete_device(application_id, node.dev_eui)
+        except NetworkServerError:
+            logger.exception("node %s could not be saved and is left in the network server", node.dev_eui)
+        raise
+    return node
+
+
 @transaction.atomic
 def delete_node(node: Node, *, user) -> None:
+    """Delete the node from our inventory and its device from the network server.
+
+    A device the network server does not have is not an error; a network server that
+    cannot be reached (``NetworkServerUnavailable``) or refuses leaves the node in place.
+    """
     testbed, name, dev_eui = node.testbed, node.name, node.dev_eui
     node.delete()
+    ns = get_network_server()
+    try:
+        application_id = ns.application_id(testbed)
+    except NotConfigured:
+        existed = False  # no application, so no device in the network server
+    else:
+        try:
+            existed = ns.delete_device(application_id, dev_eui)
+        except DeviceRefused as exc:
+            raise ValidationError({"network_server": [str(exc)]}) from None
+    where = f"the inventory and the network server ({ns.name})" if existed else "the inventory"
     emit(
         testbed,
         "node.deleted",
-        f"Node {name} ({dev_eui}) deleted.",
+        f"Node {name} ({dev_eui}) deleted from {where}.",
         actor=user,
         level=Level.WARNING,
-        data={"dev_eui": dev_eui},
+        data={"dev_eui": dev_eui, "in_network_server": existed},
     )
 
 

@@ -12,6 +12,7 @@ from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
 from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E402
 
+from vlp_site.mqtt.routing import websocket_urlpatterns as mqtt_console_urlpatterns  # noqa: E402
 from vlp_site.trace.routing import websocket_urlpatterns  # noqa: E402
 from vlp_site.ws_auth import TokenAuthMiddleware  # noqa: E402
 
@@ -19,7 +20,7 @@ application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
         "websocket": AllowedHostsOriginValidator(
-            AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_urlpatterns)))
+            AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_urlpatterns + mqtt_console_urlpatterns)))
         ),
     }
 )

@@ -14,7 +14,7 @@ from pathlib import Path
 import dj_database_url
 from django.core.exceptions import ImproperlyConfigured
 
-from vlp_site.env import env_bool, env_int, env_list, env_str, env_url
+from vlp_site.env import env_bool, env_choice, env_float, env_int, env_list, env_str, env_url
 
 BASE_DIR = Path(__file__).resolve().parent.parent
 DATA_DIR = Path(env_str("VLP_DATA_DIR", str(BASE_DIR / "var")))
@@ -99,11 +99,21 @@ TEMPLATES = [
 # --- Database: SQLite under DATA_DIR unless DATABASE_URL names PostgreSQL.
 DATABASE_URL = env_url("DATABASE_URL", schemes=("postgres", "postgresql", "sqlite"))
 if DATABASE_URL:
-    DATABASES = {"default": dj_database_url.parse(DATABASE_URL, conn_max_age=env_int("DB_CONN_MAX_AGE", 60, minimum=0))}
+    # A connection pool per process (0 turns it off): under ASGI each request runs in a
+    # worker thread, where persistent connections would not be reused.
+    DB_POOL_SIZE = env_int("DB_POOL_SIZE", 8, minimum=0, maximum=200)
+    DATABASES = {
+        "default": dj_database_url.parse(
+            DATABASE_URL, conn_max_age=0 if DB_POOL_SIZE else env_int("DB_CONN_MAX_AGE", 60, minimum=0)
+        )
+    }
     if DATABASES["default"]["ENGINE"] == "django.db.backends.postgresql":
+        options = DATABASES["default"].setdefault("OPTIONS", {})
         # Send parameters apart from the SQL: no client-side quoting of every
         # value, which dominates bulk inserts of node configurations.
-        DATABASES["default"].setdefault("OPTIONS", {})["server_side_binding"] = True
+        options["server_side_binding"] = True
+        if DB_POOL_SIZE:
+            options["pool"] = {"min_size": 1, "max_size": DB_POOL_SIZE, "timeout": 10}
 else:
     DATA_DIR.mkdir(parents=True, exist_ok=True)
     DATABASES = {
@@ -116,13 +126,83 @@ else:
     }
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 
-# --- Redis: the Channels layer (and, with the delivery issue, Celery) when set.
+# --- Redis: the Channels layer, the cache and Celery when set.
 REDIS_URL = env_url("REDIS_URL", schemes=("redis", "rediss", "unix"))
 if REDIS_URL:
     CHANNEL_LAYERS = {"default": {"BACKEND": "channels_redis.core.RedisChannelLayer", "CONFIG": {"hosts": [REDIS_URL]}}}
     CACHES = {"default": {"BACKEND": "django.core.cache.backends.redis.RedisCache", "LOCATION": REDIS_URL}}
 else:
     CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
+    CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
+# State that several processes share (the listener's broker connection, read by the web):
+# Redis when set, else files under DATA_DIR (one machine, the embedded setup).
+CACHES["shared"] = (
+    {"BACKEND": "django.core.cache.backends.redis.RedisCache", "LOCATION": REDIS_URL, "KEY_PREFIX": "vlp-shared"}
+    if REDIS_URL
+    else {"BACKEND": "django.core.cache.backends.filebased.FileBasedCache", "LOCATION": DATA_DIR / "shared-cache"}
+)
+
+# --- Celery (worker): Redis as broker and result backend when REDIS_URL is set. Without it the
+# broker is in-process memory, enough for tests and single commands; `manage.py run_platform`
+# starts an embedded Redis and hands REDIS_URL to every process it starts.
+CELERY_BROKER_URL = REDIS_URL or "memory://"
+CELERY_RESULT_BACKEND = REDIS_URL or None
+CELERY_TASK_IGNORE_RESULT = True
+CELERY_TASK_ACKS_LATE = True  # tasks are idempotent: a task lost with its worker runs again
+CELERY_TASK_REJECT_ON_WORKER_LOST = True
+CELERY_WORKER_PREFETCH_MULTIPLIER = 1
+CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
+CELERY_TASK_DEFAULT_QUEUE = env_str("CELERY_QUEUE", "vlp")
+# Paced downlinks wait in the worker until their send time, up to hours for a large EU868
+# configuration: Redis must not hand them to another worker meanwhile. A task lost with its
+# worker is found again by the listener's sweep (DELIVERY_SWEEP_GRACE_S), not by this timeout.
+CELERY_BROKER_TRANSPORT_OPTIONS = {"visibility_timeout": env_int("CELERY_VISIBILITY_TIMEOUT_S", 12 * 3600, minimum=60)}
+CELERY_TIMEZONE = "UTC"
+
+# --- MQTT broker: every process keeps one connection to it (see README, "Processes").
+EMBEDDED_MQTT_PORT = env_int("EMBEDDED_MQTT_PORT", 11883, minimum=1, maximum=65535)
+EMBEDDED_REDIS_PORT = env_int("EMBEDDED_REDIS_PORT", 16379, minimum=1, maximum=65535)
+MQTT_URL = env_url("MQTT_URL", f"mqtt://127.0.0.1:{EMBEDDED_MQTT_PORT}", schemes=("mqtt", "mqtts"))
+MQTT_KEEPALIVE_S = env_int("MQTT_KEEPALIVE_S", 30, minimum=5, maximum=3600)
+MQTT_RECONNECT_MAX_S = env_float("MQTT_RECONNECT_MAX_S", 4.0, minimum=0.1)
+MQTT_PUBLISH_TIMEOUT_S = env_float("MQTT_PUBLISH_TIMEOUT_S", 5.0, minimum=0.1)
+# The listener's client id: its broker session (and the events queued in it while the listener
+# restarts) belongs to this id. Give each listener its own when you run several.
+MQTT_LISTENER_CLIENT_ID = env_str("MQTT_LISTENER_CLIENT_ID", "")
+# With several listeners, a shared subscription group splits the events among them.
+MQTT_LISTENER_SHARE_GROUP = env_str("MQTT_LISTENER_SHARE_GROUP", "")
+# The MQTT test console may only subscribe and publish below this prefix. {application_id}
+# and {testbed} are replaced; empty means the network server's topics of the testbed's application.
+MQTT_CONSOLE_PREFIX = env_str("MQTT_CONSOLE_PREFIX", "")
+
+# --- Network server: chirpstack (v4), tts (The Things Stack v3) or virtual (simulator/network_server).
+NETWORK_SERVER = env_choice("NETWORK_SERVER", "virtual", ("chirpstack", "tts", "virtual"))
+CHIRPSTACK_API_URL = env_str("CHIRPSTACK_API_URL", "")  # host:port of the gRPC API, e.g. chirpstack:8080
+CHIRPSTACK_API_TOKEN = env_str("CHIRPSTACK_API_TOKEN", "")
+CHIRPSTACK_API_TLS = env_bool("CHIRPSTACK_API_TLS", False)
+CHIRPSTACK_DEVICE_PROFILE_ID = env_str("CHIRPSTACK_DEVICE_PROFILE_ID", "")
+TTS_API_URL = env_url("TTS_API_URL", "", schemes=("http", "https"))
+TTS_API_KEY = env_str("TTS_API_KEY", "")
+TTS_FREQUENCY_PLAN_ID = env_str("TTS_FREQUENCY_PLAN_ID", "EU_863_870_TTN")
+TTS_LORAWAN_VERSION = env_str("TTS_LORAWAN_VERSION", "MAC_V1_0_3")
+TTS_LORAWAN_PHY_VERSION = env_str("TTS_LORAWAN_PHY_VERSION", "PHY_V1_0_3_REV_A")
+TTS_DEVICE_ID_PREFIX = env_str("TTS_DEVICE_ID_PREFIX", "eui-")
+NETWORK_SERVER_TIMEOUT_S = env_float("NETWORK_SERVER_TIMEOUT_S", 10.0, minimum=0.1)
+if NETWORK_SERVER == "chirpstack" and not (CHIRPSTACK_API_URL and CHIRPSTACK_API_TOKEN):
+    raise ImproperlyConfigured("NETWORK_SERVER=chirpstack needs CHIRPSTACK_API_URL and CHIRPSTACK_API_TOKEN")
+if NETWORK_SERVER == "tts" and not (TTS_API_URL and TTS_API_KEY):
+    raise ImproperlyConfigured("NETWORK_SERVER=tts needs TTS_API_URL and TTS_API_KEY")
+
+# --- Delivery of configurations (configs.delivery) and the listener's watchdogs.
+DELIVERY_MAX_ATTEMPTS = env_int("DELIVERY_MAX_ATTEMPTS", 8, minimum=1, maximum=100)
+DELIVERY_RETRY_BACKOFF_S = env_float("DELIVERY_RETRY_BACKOFF_S", 1.0, minimum=0.01)
+DELIVERY_RETRY_BACKOFF_MAX_S = env_float("DELIVERY_RETRY_BACKOFF_MAX_S", 60.0, minimum=0.01)
+DELIVERY_SEND_TIMEOUT_S = env_float("DELIVERY_SEND_TIMEOUT_S", 300.0, minimum=1.0)
+DELIVERY_REPORT_TIMEOUT_S = env_float("DELIVERY_REPORT_TIMEOUT_S", 120.0, minimum=1.0)
+DELIVERY_SWEEP_GRACE_S = env_float("DELIVERY_SWEEP_GRACE_S", 30.0, minimum=1.0)
+# Added to the duty-cycle spacing of consecutive downlinks of one gateway.
+PACING_GUARD_MS = env_float("PACING_GUARD_MS", 50.0, minimum=0.0)
+LISTENER_TICK_S = env_float("LISTENER_TICK_S", 1.0, minimum=0.05)
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.UserAttributeSimilarityValidator"},

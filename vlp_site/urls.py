@@ -11,6 +11,8 @@ api_v1 = [
     path("", include("nodes.api.urls")),
     path("", include("configs.api.urls")),
     path("", include("vlp_site.trace.api.urls")),
+    path("", include("vlp_site.mqtt.urls")),
+    path("", include("detection.api.urls")),
 ]
 
 urlpatterns = [

@@ -1,7 +1,10 @@
+from drf_spectacular.types import OpenApiTypes
+from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
-from configs.choices import Modulation, Parameter
+from configs.choices import Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration
+from configs.pacing import expected_completion
 from nodes.api.serializers import EUISerializerField, VisibleTestbedField
 
 
@@ -14,6 +17,9 @@ class NodeConfigurationSerializer(serializers.ModelSerializer):
     payload_hex = serializers.SerializerMethodField()
     achieved_frequency_hz = serializers.FloatField(read_only=True, allow_null=True)
     light = serializers.CharField(source="describe_light", read_only=True)
+    next_attempt_at = serializers.DateTimeField(
+        read_only=True, allow_null=True, help_text="When a publish the broker refused is tried again."
+    )
 
     class Meta:
         model = NodeConfiguration
@@ -39,6 +45,10 @@ class NodeConfigurationSerializer(serializers.ModelSerializer):
             "sent_at",
             "applied_at",
             "failed_at",
+            "expected_send_at",
+            "airtime_ms",
+            "attempts",
+            "next_attempt_at",
         ]
         read_only_fields = fields
 
@@ -50,6 +60,10 @@ class ConfigurationSerializer(serializers.ModelSerializer):
     testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
     created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
     node_configurations = NodeConfigurationSerializer(many=True, read_only=True)
+    expected_completion_at = serializers.SerializerMethodField(
+        help_text="When the last downlink is expected on air, by the gateway's duty-cycle pacing."
+    )
+    progress = serializers.SerializerMethodField(help_text="How many node configurations are in each state.")
 
     class Meta:
         model = Configuration
@@ -67,9 +81,29 @@ class ConfigurationSerializer(serializers.ModelSerializer):
             "node_order",
             "allow_duplicates",
             "note",
+            "expected_completion_at",
+            "progress",
             "node_configurations",
         ]
         read_only_fields = fields
+
+    @extend_schema_field(OpenApiTypes.DATETIME)
+    def get_expected_completion_at(self, obj):
+        end = expected_completion(obj.node_configurations.all())
+        return None if end is None else serializers.DateTimeField().to_representation(end)
+
+    @extend_schema_field({"type": "object", "additionalProperties": {"type": "integer"}})
+    def get_progress(self, obj) -> dict:
+        counts = dict.fromkeys(State.values, 0)
+        for row in obj.node_configurations.all():
+            counts[row.state] += 1
+        return counts
+
+
+class CancelResultSerializer(serializers.Serializer):
+    cancelled = serializers.IntegerField(help_text="Queued node configurations now failed as cancelled.")
+    on_their_way = serializers.IntegerField(help_text="Already published or sent; these go on.")
+    configuration = ConfigurationSerializer()
 
 
 class ConfigurationRequestSerializer(serializers.Serializer):

@@ -4,12 +4,14 @@ from django.http import Http404
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import extend_schema
 from rest_framework import generics, mixins, status, viewsets
+from rest_framework.decorators import action
 from rest_framework.exceptions import PermissionDenied
 from rest_framework.response import Response
 
 from configs import services
 from configs.api.filters import ConfigurationFilter, NodeConfigurationFilter
 from configs.api.serializers import (
+    CancelResultSerializer,
     ConfigurationRequestSerializer,
     ConfigurationSerializer,
     NodeConfigurationSerializer,
@@ -60,6 +62,22 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
         )
         configuration = self.get_queryset().get(pk=configuration.pk)
         return Response(self.get_serializer(configuration).data, status=status.HTTP_201_CREATED)
+
+
+    @extend_schema(request=None, responses={200: CancelResultSerializer})
+    @action(detail=True, methods=["post"])
+    def cancel(self, request, pk=None):
+        """Cancel the node configurations still queued (those already published go on)."""
+        configuration = self.get_object()
+        result = services.cancel_configuration(configuration, user=request.user)
+        configuration = self.get_queryset().get(pk=configuration.pk)
+        return Response(
+            {
+                "cancelled": result.cancelled,
+                "on_their_way": result.on_their_way,
+                "configuration": self.get_serializer(configuration).data,
+            }
+        )
 
 
 def _visible(node: Node, user, testbed) -> bool:

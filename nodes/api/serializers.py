@@ -103,6 +103,42 @@ class NodeSerializer(serializers.ModelSerializer):
         validators = []
 
 
+class NodeCreateSerializer(NodeSerializer):
+    """Add a node that exists in the network server, or create it there too (with its AppKey)."""
+
+    create_in_network_server = serializers.BooleanField(
+        write_only=True,
+        required=False,
+        default=False,
+        help_text="True: create the device in the network server as well (needs app_key). "
+        "False: the device exists there already; only add it to the inventory.",
+    )
+    app_key = serializers.CharField(
+        write_only=True,
+        required=False,
+        allow_blank=False,
+        max_length=64,
+        trim_whitespace=True,
+        style={"input_type": "password"},
+        help_text="LoRaWAN 1.0.x AppKey, 32 hex digits; sent to the network server, never stored or returned.",
+    )
+
+    class Meta(NodeSerializer.Meta):
+        fields = [*NodeSerializer.Meta.fields, "create_in_network_server", "app_key"]
+
+    def validate(self, attrs):
+        attrs = super().validate(attrs)
+        if attrs.get("create_in_network_server") and not attrs.get("app_key"):
+            raise serializers.ValidationError(
+                {"app_key": ["Creating the device in the network server needs its AppKey."]}
+            )
+        if not attrs.get("create_in_network_server") and attrs.get("app_key"):
+            raise serializers.ValidationError(
+                {"app_key": ["An AppKey is only used when creating the device in the network server."]}
+            )
+        return attrs
+
+
 class NodeUpdateSerializer(NodeSerializer):
     """A node's testbed and DevEUI are its identity: they are not changed in place."""
 

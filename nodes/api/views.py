@@ -1,10 +1,12 @@
+from contextlib import contextmanager
+
 from django.core.exceptions import ValidationError
 from django.db.models import Count, OuterRef, Subquery
 from django.http import Http404
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import extend_schema
 from rest_framework import viewsets
-from rest_framework.exceptions import PermissionDenied
+from rest_framework.exceptions import APIException, PermissionDenied
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 from rest_framework.response import Response
 
@@ -15,6 +17,7 @@ from nodes.api.permissions import TestbedRolePermission
 from nodes.api.serializers import (
     MemberSerializer,
     MemberUpdateSerializer,
+    NodeCreateSerializer,
     NodeSerializer,
     NodeUpdateSerializer,
     TestbedSerializer,
@@ -22,6 +25,7 @@ from nodes.api.serializers import (
 from nodes.choices import Role
 from nodes.eui import normalize_eui
 from nodes.models import Membership, Node, Testbed
+from nodes.network_servers import NetworkServerUnavailable
 
 
 class TestbedPermission(BasePermission):
@@ -163,6 +167,8 @@ class NodeViewSet(viewsets.ModelViewSet):
     def get_serializer_class(self):
         if self.action in ("update", "partial_update"):
             return NodeUpdateSerializer
+        if self.action == "create":
+            return NodeCreateSerializer
         return NodeSerializer
 
     def get_object(self):
@@ -176,7 +182,15 @@ class NodeViewSet(viewsets.ModelViewSet):
         testbed = serializer.validated_data.pop("testbed")
         if not has_role(self.request.user, testbed, self.write_role):
             raise PermissionDenied("Only the testbed's managers add nodes.")
-        serializer.instance = services.add_node(testbed=testbed, user=self.request.user, **serializer.validated_data)
+        data = dict(serializer.validated_data)
+        create, app_key = data.pop("create_in_network_server", False), data.pop("app_key", None)
+        with network_server_errors():
+            if create:
+                serializer.instance = services.create_node(
+                    testbed=testbed, user=self.request.user, app_key=app_key, **data
+                )
+            else:
+                serializer.instance = services.add_node(testbed=testbed, user=self.request.user, **data)
 
     def perform_update(self, serializer):
         serializer.instance = services.update_node(
@@ -184,4 +198,20 @@ class NodeViewSet(viewsets.ModelViewSet):
         )
 
     def perform_destroy(self, instance):
-        services.delete_node(instance, user=self.request.user)
+        with network_server_errors():
+            services.delete_node(instance, user=self.request.user)
+
+
+class NetworkServerUnavailableError(APIException):
+    status_code = 503
+    default_detail = "The network server could not be reached; nothing was changed."
+    default_code = "network_server_unavailable"
+
+
+@contextmanager
+def network_server_errors():
+    """A network server that cannot be reached is a 503 with its reason (refusals are 400s already)."""
+    try:
+        yield
+    except NetworkServerUnavailable as exc:
+        raise NetworkServerUnavailableError({"network_server": [str(exc)]}) from None

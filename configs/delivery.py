@@ -1,0 +1,442 @@
+"""The journey of a node configuration after it is planned.
+
+    queued ──publish──► published ──txack──► sent ──fPort 2 report──► applied
+       │  ▲                 │                  │                      (or failed: the node's reason)
+       │  └─broker refused──┘                  └─no report in time──► failed "no report from node"
+       └─cancelled / refused before sending / last attempt failed ──► failed, with the reason
+
+Every change is one conditional UPDATE (``filter(pk=…, state=…).update(…)``): of
+two workers or listeners handling the same row or event, one changes it and the
+other changes nothing, so duplicates and redeliveries are harmless. Every change
+that happened emits a trace event. The Celery task (``configs.tasks.deliver``) and
+the listener (``configs.uplinks``) call these functions and nothing else.
+
+A publish is claimed before it is sent: the row becomes published (and its trace
+event is pushed) in a committed transaction, then the downlink goes to the broker.
+The browser therefore always sees published before the network server's sent. If
+the broker does not take the message, the row goes back to queued with the error as
+its reason and its next attempt reserved in the gateway's schedule, until the
+attempts run out.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import logging
+import uuid
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from django.conf import settings
+from django.db import IntegrityError, transaction
+from django.utils import timezone
+
+from configs import codec, pacing
+from configs.choices import PENDING_STATES, State
+from configs.models import Configuration, NodeConfiguration
+from nodes.models import Node, Testbed
+from nodes.network_servers import NetworkServerError, get_network_server
+from vlp_site.mqtt import BrokerUnavailable, get_connection
+from vlp_site.trace.choices import Level
+from vlp_site.trace.services import emit
+
+logger = logging.getLogger("vlp.delivery")
+
+# A task may fire this much before its slot (clock granularity) and still publish.
+EARLY_TOLERANCE = dt.timedelta(milliseconds=20)
+
+NODE_REASONS = {
+    codec.ReportResult.BAD_LENGTH: "the node refused the payload: bad length",
+    codec.ReportResult.UNKNOWN_MODULATION: "the node refused the payload: unknown modulation",
+    codec.ReportResult.OUT_OF_RANGE: "the node refused the payload: a parameter is out of range",
+}
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """What a delivery task did: ``outcome`` is published, skipped, not_due, retry or failed."""
+
+    outcome: str
+    retry_at: dt.datetime | None = None
+    detail: str = ""
+
+
+def _load(pk: int) -> NodeConfiguration | None:
+    return NodeConfiguration.objects.select_related("node__testbed", "configuration").filter(pk=pk).first()
+
+
+def _data(row: NodeConfiguration, state: str, **extra) -> dict:
+    return {
+        "configuration": row.configuration_id,
+        "node_configuration": row.pk,
+        "dev_eui": row.node.dev_eui,
+        "downlink_id": str(row.downlink_id),
+        "state": state,
+        **extra,
+    }
+
+
+def _who(row: NodeConfiguration) -> str:
+    return f"{row.node.name} ({row.node.dev_eui})"
+
+
+def _local(moment: dt.datetime) -> str:
+    return timezone.localtime(moment).strftime("%H:%M:%S")
+
+
+# --- publishing (the Celery task)
+
+
+def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
+    """Hand a queued node configuration's downlink to the broker, once, at its slot."""
+    row = _load(pk)
+    if row is None or row.state != State.QUEUED:
+        return Attempt("skipped", detail="not queued")
+    now = timezone.now()
+    if row.expected_send_at is not None and row.expected_send_at - EARLY_TOLERANCE > now:
+        return Attempt("not_due", retry_at=row.expected_send_at)
+    testbed = row.node.testbed
+    ns = network_server or get_network_server()
+    payload = bytes(row.payload)
+    try:
+        pacing.check_payload_size(testbed, len(payload))
+        topic, message = ns.downlink(
+            ns.application_id(testbed), row.node.dev_eui, row.downlink_id, testbed.downlink_fport, payload
+        )
+    except (pacing.PayloadTooLarge, NetworkServerError, ValueError) as exc:
+        return Attempt("failed") if _fail(row, str(exc), from_states=(State.QUEUED,)) else Attempt("skipped")
+
+    with transaction.atomic():
+        claimed = NodeConfiguration.objects.filter(
+            pk=pk, state=State.QUEUED, expected_send_at=row.expected_send_at
+        ).update(state=State.PUBLISHED, published_at=now, reason="")
+        if not claimed:
+            return Attempt("skipped", detail="claimed elsewhere")
+        emit(
+            testbed,
+            "delivery.published",
+            f"{row.describe_light()} for {_who(row)} published to the network server.",
+            data=_data(row, State.PUBLISHED, attempt=row.attempts + 1),
+        )
+    try:
+        (connection or get_connection()).publish(topic, message, qos=1)
+    except BrokerUnavailable as exc:
+        return _publish_failed(row, now, str(exc))
+    return Attempt("published")
+
+
+def backoff(attempts: int) -> dt.timedelta:
+    """The wait before attempt ``attempts + 1``: exponential, capped."""
+    seconds = settings.DELIVERY_RETRY_BACKOFF_S * 2 ** max(attempts - 1, 0)
+    return dt.timedelta(seconds=min(seconds, settings.DELIVERY_RETRY_BACKOFF_MAX_S))
+
+
+def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str) -> Attempt:
+    attempts = row.attempts + 1
+    claimed = NodeConfiguration.objects.filter(pk=row.pk, state=State.PUBLISHED, published_at=claimed_at)
+    testbed = row.node.testbed
+    if attempts >= settings.DELIVERY_MAX_ATTEMPTS:
+        with transaction.atomic():
+            if claimed.update(
+                state=State.FAILED,
+                published_at=None,
+                failed_at=timezone.now(),
+                attempts=attempts,
+                reason="broker unreachable",
+            ):
+                emit(
+                    testbed,
+                    "delivery.failed",
+                    f"{row.describe_light()} for {_who(row)} failed: broker unreachable after {attempts} attempts.",
+                    level=Level.ERROR,
+                    data=_data(row, State.FAILED, reason="broker unreachable", error=error, attempts=attempts),
+                )
+        return Attempt("failed", detail=error)
+    with transaction.atomic():
+        Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+        slot = pacing.plan(testbed, [len(bytes(row.payload))], not_before=timezone.now() + backoff(attempts))[0]
+        reason = (
+            f"broker unreachable; attempt {attempts + 1} of {settings.DELIVERY_MAX_ATTEMPTS} at {_local(slot.send_at)}"
+        )
+        if not claimed.update(
+            state=State.QUEUED,
+            published_at=None,
+            attempts=attempts,
+            reason=reason,
+            expected_send_at=slot.send_at,
+            airtime_ms=slot.airtime_ms,
+        ):
+            return Attempt("skipped", detail="changed meanwhile")  # e.g. a txack proved it went out after all
+        emit(
+            testbed,
+            "delivery.retry",
+            f"{row.describe_light()} for {_who(row)} not published ({error}); next attempt at {_local(slot.send_at)}.",
+            level=Level.WARNING,
+            data=_data(row, State.QUEUED, reason=reason, next_attempt_at=slot.send_at.isoformat(), attempts=attempts),
+        )
+    return Attempt("retry", retry_at=slot.send_at, detail=error)
+
+
+# --- what the network server and the node report (the listener)
+
+
+def mark_sent(node: Node, downlink_id: uuid.UUID) -> str:
+    """The network server transmitted the downlink (ChirpStack ``txack``)."""
+    row = NodeConfiguration.objects.select_related("node__testbed").filter(downlink_id=downlink_id, node=node).first()
+    if row is None:
+        return "unknown_downlink"
+    # A queued row counts too: the broker may have delivered a publish we took for failed.
+    with transaction.atomic():
+        if not NodeConfiguration.objects.filter(pk=row.pk, state__in=(State.QUEUED, State.PUBLISHED)).update(
+            state=State.SENT, sent_at=timezone.now(), reason=""
+        ):
+            return "duplicate"
+        emit(
+            row.node.testbed,
+            "delivery.sent",
+            f"{row.describe_light()} sent to {_who(row)} by the gateway.",
+            data=_data(row, State.SENT),
+        )
+    return "handled"
+
+
+def _matches(row: NodeConfiguration, report: codec.ConfigReport) -> bool:
+    light = row.light
+    if report.modulation != light.modulation:
+        return False
+    if isinstance(light, codec.PwmLight):
+        return report.duty_or_amplitude_pct == light.duty_cycle_pct
+    if isinstance(light, codec.SineLight):
+        return report.duty_or_amplitude_pct == light.amplitude_pct and report.phase_deg == light.phase_deg
+    return True
+
+
+def _reported(report: codec.ConfigReport) -> str:
+    hz = report.achieved_frequency_mhz / 1000
+    if report.modulation == codec.Modulation.PWM:
+        return f"PWM {hz:g} Hz, {report.duty_or_amplitude_pct} %"
+    if report.modulation == codec.Modulation.SIN:
+        return f"sine {hz:g} Hz, {report.duty_or_amplitude_pct} %, {report.phase_deg}°"
+    return "off"
+
+
+def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") -> str:
+    """The node's fPort 2 report: the oldest configuration on its way to it is applied or failed.
+
+    Reports come in the order the downlinks went out; an applied report is matched to
+    the pending row whose light it shows, when there is one.
+    """
+    if event_id and NodeConfiguration.objects.filter(report_event_id=event_id).exists():
+        return "duplicate"
+    pending = list(
+        NodeConfiguration.objects.select_related("node__testbed")
+        .filter(node=node, state__in=(State.PUBLISHED, State.SENT))
+        .order_by("published_at", "pk")
+    )
+    testbed = node.testbed
+    if not pending:
+        emit(
+            testbed,
+            "delivery.unexpected_report",
+            f"{node.name} ({node.dev_eui}) reported {_reported(report)} ({report.result.label}) "
+            "with no configuration on its way to it.",
+            level=Level.WARNING,
+            data={"dev_eui": node.dev_eui, "result": report.result.label, "event_id": event_id},
+        )
+        return "unexpected"
+    row = pending[0]
+    if report.result == codec.ReportResult.APPLIED:
+        row = next((candidate for candidate in pending if _matches(candidate, report)), row)
+    now = timezone.now()
+    if report.result == codec.ReportResult.APPLIED and _matches(row, report):
+        changes = {
+            "state": State.APPLIED,
+            "applied_at": now,
+            "achieved_frequency_mhz": report.achieved_frequency_mhz,
+            "reason": "",
+        }
+        kind, level = "delivery.applied", Level.INFO
+        message = f"{_who(row)} applied {row.describe_light()}; it generates {report.achieved_frequency_hz:g} Hz."
+    else:
+        reason = NODE_REASONS.get(
+            report.result, f"the node shows {_reported(report)}, not the requested {row.describe_light()}"
+        )
+        changes = {"state": State.FAILED, "failed_at": now, "reason": reason}
+        kind, level = "delivery.failed", Level.ERROR
+        message = f"{row.describe_light()} for {_who(row)} failed: {reason}."
+    try:
+        with transaction.atomic():
+            if not NodeConfiguration.objects.filter(pk=row.pk, state__in=(State.PUBLISHED, State.SENT)).update(
+                report_event_id=event_id, **changes
+            ):
+                return "duplicate"
+            emit(
+                testbed,
+                kind,
+                message,
+                level=level,
+                data=_data(
+                    row,
+                    changes["state"],
+                    result=report.result.label,
+                    achieved_frequency_hz=report.achieved_frequency_hz,
+                    reason=changes.get("reason", ""),
+                ),
+            )
+    except IntegrityError:  # the same report, handled by another listener at the same moment
+        return "duplicate"
+    return "handled"
+
+
+def fail_downlink(node: Node, downlink_id: uuid.UUID | None, reason: str, *, detail: dict | None = None) -> str:
+    """The network server says it will not deliver the downlink (``log`` error, ``ack`` not acknowledged).
+
+    Without a downlink id (ChirpStack's ``DOWNLINK_GATEWAY``), the node's oldest
+    downlink not yet transmitted is the one.
+    """
+    rows = NodeConfiguration.objects.select_related("node__testbed").filter(node=node)
+    if downlink_id is not None:
+        row = rows.filter(downlink_id=downlink_id).first()
+    else:
+        row = rows.filter(state=State.PUBLISHED).order_by("published_at", "pk").first()
+    if row is None:
+        return "unknown_downlink"
+    return "handled" if _fail(row, reason, detail=detail) else "duplicate"
+
+
+def _fail(row: NodeConfiguration, reason: str, *, from_states=PENDING_STATES, detail: dict | None = None) -> bool:
+    with transaction.atomic():
+        if not NodeConfiguration.objects.filter(pk=row.pk, state__in=from_states).update(
+            state=State.FAILED, failed_at=timezone.now(), reason=reason
+        ):
+            return False
+        emit(
+            row.node.testbed,
+            "delivery.failed",
+            f"{row.describe_light()} for {_who(row)} failed: {reason}.",
+            level=Level.ERROR,
+            data=_data(row, State.FAILED, reason=reason, **(detail or {})),
+        )
+    return True
+
+
+# --- cancelling (the API)
+
+
+@dataclass(frozen=True)
+class Cancelled:
+    cancelled: int
+    on_their_way: int
+
+
+def cancel(configuration: Configuration, *, user) -> Cancelled:
+    """Fail every node configuration still queued; those already published go on."""
+    reason = f"cancelled by {getattr(user, 'username', '') or 'the system'}"
+    with transaction.atomic():
+        rows = NodeConfiguration.objects.filter(configuration=configuration)
+        queued = list(rows.filter(state=State.QUEUED).select_for_update().values_list("pk", flat=True))
+        cancelled = NodeConfiguration.objects.filter(pk__in=queued, state=State.QUEUED).update(
+            state=State.FAILED, failed_at=timezone.now(), reason=reason
+        )
+        on_their_way = rows.filter(state__in=(State.PUBLISHED, State.SENT)).count()
+        if cancelled:
+            emit(
+                configuration.testbed,
+                "configuration.cancelled",
+                f"Configuration #{configuration.pk}: {cancelled} queued downlink(s) cancelled"
+                + (f"; {on_their_way} already on their way go on." if on_their_way else "."),
+                actor=user,
+                level=Level.WARNING,
+                data={
+                    "configuration": configuration.pk,
+                    "node_configurations": queued,
+                    "state": State.FAILED,
+                    "reason": reason,
+                },
+            )
+    return Cancelled(cancelled, on_their_way)
+
+
+# --- the listener's sweeps
+
+
+def expire_overdue(now: dt.datetime | None = None) -> int:
+    """Fail downlinks the network server never transmitted, and sent ones the node never reported."""
+    now = now or timezone.now()
+    rules = [
+        (
+            State.PUBLISHED,
+            "published_at",
+            settings.DELIVERY_SEND_TIMEOUT_S,
+            "no transmission acknowledgement from the network server",
+        ),
+        (State.SENT, "sent_at", settings.DELIVERY_REPORT_TIMEOUT_S, "no report from node"),
+    ]
+    failed = 0
+    for state, stamp, timeout_s, reason in rules:
+        cutoff = now - dt.timedelta(seconds=timeout_s)
+        overdue = NodeConfiguration.objects.select_related("node__testbed").filter(
+            state=state, **{f"{stamp}__lt": cutoff}
+        )
+        for row in overdue[:500]:
+            with transaction.atomic():
+                if NodeConfiguration.objects.filter(pk=row.pk, state=state, **{f"{stamp}__lt": cutoff}).update(
+                    state=State.FAILED, failed_at=now, reason=reason
+                ):
+                    failed += 1
+                    emit(
+                        row.node.testbed,
+                        "delivery.failed",
+                        f"{row.describe_light()} for {_who(row)} failed: {reason} within {timeout_s:g} s.",
+                        level=Level.ERROR,
+                        data=_data(row, State.FAILED, reason=reason),
+                    )
+    return failed
+
+
+def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.datetime]]:
+    """Queued rows whose task should have run long ago (a worker died with it): new slots.
+
+    Returns ``(pk, expected_send_at)`` of the rows to enqueue again.
+    """
+    now = now or timezone.now()
+    cutoff = now - dt.timedelta(seconds=settings.DELIVERY_SWEEP_GRACE_S)
+    lost = (
+        NodeConfiguration.objects.filter(state=State.QUEUED, expected_send_at__lt=cutoff)
+        .select_related("node__testbed")
+        .order_by("expected_send_at", "pk")[:1000]
+    )
+    by_testbed: dict[int, list[NodeConfiguration]] = {}
+    for row in lost:
+        by_testbed.setdefault(row.node.testbed_id, []).append(row)
+    again: list[tuple[int, dt.datetime]] = []
+    for rows in by_testbed.values():
+        testbed = rows[0].node.testbed
+        with transaction.atomic():
+            Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+            slots = pacing.plan(testbed, [len(bytes(row.payload)) for row in rows])
+            moved = 0
+            for row, slot in zip(rows, slots, strict=True):
+                if NodeConfiguration.objects.filter(
+                    pk=row.pk, state=State.QUEUED, expected_send_at=row.expected_send_at
+                ).update(expected_send_at=slot.send_at, airtime_ms=slot.airtime_ms):
+                    again.append((row.pk, slot.send_at))
+                    moved += 1
+            if moved:
+                emit(
+                    testbed,
+                    "delivery.rescheduled",
+                    f"{moved} queued downlink(s) were overdue (no worker ran them); rescheduled from "
+                    f"{_local(slots[0].send_at)}.",
+                    level=Level.WARNING,
+                    data={"node_configurations": [pk for pk, _ in again[-moved:]]},
+                )
+    return again
+
+
+# --- planning hooks (configs.services)
+
+
+def schedule(testbed: Testbed, payloads: Iterable[bytes]) -> list[pacing.Slot]:
+    """Slots for new downlinks; the caller holds the testbed's lock (see ``configs.services``)."""
+    return pacing.plan(testbed, [len(payload) for payload in payloads])

@@ -1,0 +1,235 @@
+"""What the listener does to node configurations: txack → sent, report → applied/failed, errors, timeouts."""
+
+import datetime as dt
+import uuid
+
+import pytest
+from chirpstack_api import integration
+from django.utils import timezone
+from google.protobuf import json_format
+
+from configs import codec, delivery, tasks, uplinks
+from configs.choices import State
+from configs.models import NodeConfiguration
+from configs.services import create_configuration
+from nodes.uplinks import handle_message
+from vlp_site.trace.models import TraceEvent
+
+
+@pytest.fixture
+def scheduled(monkeypatch):
+    sent = []
+    monkeypatch.setattr(tasks, "_send", lambda task, pk, at, producer=None: sent.append((pk, at)))
+    return sent
+
+
+@pytest.fixture
+def configuration(testbed, users, nodes):
+    return create_configuration(
+        testbed=testbed,
+        user=users["operator"],
+        modulation="pwm",
+        nodes=nodes,
+        frequency_hz=200,
+        duty_cycle_pct=50,
+        step={"frequency_hz": 100},
+    )
+
+
+def published(configuration, position=0) -> NodeConfiguration:
+    row = configuration.node_configurations.select_related("node").get(position=position)
+    NodeConfiguration.objects.filter(pk=row.pk).update(state=State.PUBLISHED, published_at=timezone.now())
+    row.refresh_from_db()
+    return row
+
+
+def send(row, kind, message):
+    message.device_info.CopyFrom(integration.DeviceInfo(application_id="app-a", dev_eui=row.node.dev_eui))
+    topic = f"application/app-a/device/{row.node.dev_eui}/event/{kind}"
+    return handle_message(topic, json_format.MessageToJson(message).encode())
+
+
+def report(row, result=codec.ReportResult.APPLIED, *, mhz=None, duty=None, dedup="u-1"):
+    body = codec.encode_report(
+        codec.ConfigReport(
+            result,
+            codec.Modulation.PWM,
+            mhz if mhz is not None else row.frequency_hz * 1000 - 7,
+            row.duty_cycle_pct if duty is None else duty,
+            0,
+        )
+    )
+    return send(row, "up", integration.UplinkEvent(deduplication_id=dedup, f_port=2, data=body))
+
+
+def test_txack_marks_the_downlink_sent_once(configuration):
+    row = published(configuration)
+    assert send(row, "txack", integration.TxAckEvent(queue_item_id=str(row.downlink_id))).status == "handled"
+    assert send(row, "txack", integration.TxAckEvent(queue_item_id=str(row.downlink_id))).status == "duplicate"
+    row.refresh_from_db()
+    assert row.state == State.SENT and row.sent_at is not None
+    assert TraceEvent.objects.filter(kind="delivery.sent").count() == 1
+
+
+def test_a_txack_for_a_row_put_back_to_queued_still_counts_it_sent(configuration):
+    row = configuration.node_configurations.select_related("node").get(position=0)
+    NodeConfiguration.objects.filter(pk=row.pk).update(attempts=1, reason="broker unreachable; attempt 2…")
+    assert send(row, "txack", integration.TxAckEvent(queue_item_id=str(row.downlink_id))).status == "handled"
+    row.refresh_from_db()
+    assert (row.state, row.reason) == (State.SENT, "")
+
+
+def test_a_txack_for_someone_elses_downlink_changes_nothing(configuration):
+    row = published(configuration)
+    outcome = send(row, "txack", integration.TxAckEvent(queue_item_id=str(uuid.uuid4())))
+    assert outcome.status == "unknown_downlink"
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED
+
+
+def test_an_applied_report_stores_the_achieved_frequency(configuration):
+    row = published(configuration)
+    assert report(row).status == "handled"
+    row.refresh_from_db()
+    assert (row.state, row.achieved_frequency_mhz, row.report_event_id) == (State.APPLIED, 199_993, "u-1")
+    event = TraceEvent.objects.get(kind="delivery.applied")
+    assert "199.993 Hz" in event.message and event.data["state"] == "applied"
+
+
+def test_a_duplicate_report_changes_nothing_even_with_another_row_pending(configuration):
+    first, second = published(configuration, 0), published(configuration, 1)
+    assert report(first, dedup="same").status == "handled"
+    assert report(first, dedup="same").status == "duplicate"
+    second.refresh_from_db()
+    assert second.state == State.PUBLISHED
+
+
+@pytest.mark.parametrize(
+    ("result", "reason"),
+    [
+        (codec.ReportResult.BAD_LENGTH, "the node refused the payload: bad length"),
+        (codec.ReportResult.UNKNOWN_MODULATION, "the node refused the payload: unknown modulation"),
+        (codec.ReportResult.OUT_OF_RANGE, "the node refused the payload: a parameter is out of range"),
+    ],
+)
+def test_a_report_of_a_refused_payload_fails_with_the_nodes_reason(configuration, result, reason):
+    row = published(configuration)
+    report(row, result, mhz=0, duty=0)
+    row.refresh_from_db()
+    assert (row.state, row.reason) == (State.FAILED, reason)
+    assert TraceEvent.objects.get(kind="delivery.failed").level == "error"
+
+
+def test_a_report_showing_another_light_fails_the_row(configuration):
+    row = published(configuration)
+    report(row, duty=20)
+    row.refresh_from_db()
+    assert row.state == State.FAILED
+    assert row.reason == "the node shows PWM 199.993 Hz, 20 %, not the requested PWM 200 Hz, 50 %"
+
+
+def test_reports_are_matched_to_the_pending_row_whose_light_they_show(testbed, users, nodes):
+    a = create_configuration(
+        testbed=testbed, user=users["operator"], modulation="pwm", nodes=nodes[:1], frequency_hz=500, duty_cycle_pct=10
+    )
+    b = create_configuration(
+        testbed=testbed, user=users["operator"], modulation="pwm", nodes=nodes[:1], frequency_hz=600, duty_cycle_pct=30
+    )
+    row_a, row_b = published(a), published(b)
+    report(row_b, dedup="r-b")  # the second downlink's report arrives first
+    row_a.refresh_from_db(), row_b.refresh_from_db()
+    assert (row_a.state, row_b.state) == (State.PUBLISHED, State.APPLIED)
+
+
+def test_a_report_with_nothing_pending_is_a_warning(configuration):
+    row = configuration.node_configurations.select_related("node").get(position=0)
+    assert report(row).status == "unexpected"
+    assert TraceEvent.objects.get(kind="delivery.unexpected_report").level == "warning"
+
+
+def test_a_downlink_the_node_did_not_acknowledge_fails(configuration):
+    row = published(configuration)
+    send(row, "ack", integration.AckEvent(queue_item_id=str(row.downlink_id), acknowledged=False))
+    row.refresh_from_db()
+    assert (row.state, row.reason) == (State.FAILED, "the node did not acknowledge the downlink")
+
+
+def test_a_payload_size_log_fails_the_downlink_it_names_readably(configuration):
+    row = published(configuration)
+    send(
+        row,
+        "log",
+        integration.LogEvent(
+            level=integration.LogLevel.ERROR,
+            code=integration.LogCode.DOWNLINK_PAYLOAD_SIZE,
+            description="Device queue-item discarded because it exceeds the max. payload size",
+            context={"max_payload_size": "51", "item_size": "60", "queue_item_id": str(row.downlink_id)},
+        ),
+    )
+    row.refresh_from_db()
+    assert row.state == State.FAILED
+    assert row.reason == "the network server discarded it: its 60-byte payload exceeds the 51-byte maximum"
+
+
+def test_a_gateway_refusal_without_an_id_fails_the_nodes_oldest_published_downlink(configuration):
+    row = published(configuration)
+    send(
+        row,
+        "log",
+        integration.LogEvent(
+            level=integration.LogLevel.ERROR,
+            code=integration.LogCode.DOWNLINK_GATEWAY,
+            description="DUTY_CYCLE_OVERFLOW",
+        ),
+    )
+    row.refresh_from_db()
+    assert (row.state, row.reason) == (
+        State.FAILED,
+        "the gateway did not send it: the gateway's duty-cycle budget is used up",
+    )
+
+
+def test_an_informational_log_is_traced_and_changes_no_row(configuration):
+    row = published(configuration)
+    send(row, "log", integration.LogEvent(code=integration.LogCode.UPLINK_F_CNT_RETRANSMISSION, description="retx"))
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED
+    assert TraceEvent.objects.get(kind="network_server.log").level == "info"
+
+
+def test_a_sent_downlink_without_a_report_in_time_fails_with_no_report_from_node(configuration, settings):
+    settings.DELIVERY_REPORT_TIMEOUT_S = 60
+    row = published(configuration)
+    NodeConfiguration.objects.filter(pk=row.pk).update(
+        state=State.SENT, sent_at=timezone.now() - dt.timedelta(seconds=61)
+    )
+    fresh = published(configuration, 1)
+    NodeConfiguration.objects.filter(pk=fresh.pk).update(state=State.SENT, sent_at=timezone.now())
+    assert delivery.expire_overdue() == 1
+    assert delivery.expire_overdue() == 0
+    row.refresh_from_db(), fresh.refresh_from_db()
+    assert (row.state, row.reason) == (State.FAILED, "no report from node")
+    assert fresh.state == State.SENT
+
+
+def test_a_published_downlink_never_transmitted_fails_after_the_send_timeout(configuration, settings):
+    settings.DELIVERY_SEND_TIMEOUT_S = 30
+    row = published(configuration)
+    NodeConfiguration.objects.filter(pk=row.pk).update(published_at=timezone.now() - dt.timedelta(seconds=31))
+    delivery.expire_overdue()
+    row.refresh_from_db()
+    assert (row.state, row.reason) == (State.FAILED, "no transmission acknowledgement from the network server")
+
+
+def test_the_sweep_gives_rows_a_dead_worker_left_new_slots_and_tasks(configuration, settings, scheduled):
+    settings.DELIVERY_SWEEP_GRACE_S = 10
+    lost = configuration.node_configurations.get(position=0)
+    NodeConfiguration.objects.filter(pk=lost.pk).update(expected_send_at=timezone.now() - dt.timedelta(minutes=5))
+    uplinks.sweep()
+    lost.refresh_from_db()
+    assert lost.state == State.QUEUED
+    assert lost.expected_send_at > configuration.node_configurations.get(position=2).expected_send_at
+    assert scheduled == [(lost.pk, lost.expected_send_at)]
+    assert TraceEvent.objects.get(kind="delivery.rescheduled").level == "warning"
+    uplinks.sweep()
+    assert len(scheduled) == 1  # not again while its new slot is ahead

@@ -1,0 +1,130 @@
+"""The virtual network server answers downlinks as ChirpStack and a node running the firmware would."""
+
+import base64
+import json
+import time
+import uuid
+
+import pytest
+from google.protobuf import json_format
+
+from configs import codec
+from simulator.network_server.node import VirtualNode, timer_frequency_mhz
+from simulator.network_server.server import Settings, VirtualNetworkServer
+
+EUI = "70b3d57ed0000001"
+
+
+def test_a_pwm_configuration_is_applied_and_reported_with_the_timer_frequency():
+    node = VirtualNode(EUI)
+    [(port, data)] = node.on_downlink(10, codec.encode_light(codec.PwmLight(1000, 30)))
+    report = codec.decode_report(data)
+    assert port == 2 and report.result == codec.ReportResult.APPLIED
+    assert (report.modulation, report.duty_or_amplitude_pct) == (codec.Modulation.PWM, 30)
+    assert report.achieved_frequency_mhz == 1_000_000  # 32 MHz / 32 000 is exact
+
+
+def test_an_awkward_frequency_is_reported_as_the_timer_really_makes_it():
+    # 200 Hz needs a prescaler of 3: 32 MHz / (3 · 53 333) = 200.00125 Hz.
+    assert timer_frequency_mhz(200) == 200_001
+    assert timer_frequency_mhz(30_001) != 30_001_000  # 32 MHz / 30 001 is not a whole period
+    assert timer_frequency_mhz(30_001) == pytest.approx(30_001_000, rel=1e-3)
+    assert timer_frequency_mhz(7) == pytest.approx(7_000, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("payload", "result"),
+    [
+        (bytes([1, 0, 0]), codec.ReportResult.BAD_LENGTH),
+        (bytes([9]), codec.ReportResult.UNKNOWN_MODULATION),
+        (bytes([1, 0, 0, 0, 100, 101]), codec.ReportResult.OUT_OF_RANGE),
+    ],
+)
+def test_a_payload_the_node_cannot_use_is_answered_with_its_result_and_the_old_light_stays(payload, result):
+    node = VirtualNode(EUI, light=codec.SineLight(50, 80, 90))
+    [(_, data)] = node.on_downlink(10, payload)
+    report = codec.decode_report(data)
+    assert report.result == result
+    assert (report.modulation, report.duty_or_amplitude_pct, report.phase_deg) == (codec.Modulation.SIN, 80, 90)
+    assert node.light == codec.SineLight(50, 80, 90)
+
+
+def test_the_alive_message_decodes():
+    alive = codec.decode_alive(VirtualNode(EUI).alive(60))
+    assert alive.uptime_s == 60 and 2800 <= alive.battery_mv <= 3300
+
+
+@pytest.fixture
+def server(monkeypatch):
+    events = []
+    ns = VirtualNetworkServer("mqtt://127.0.0.1:1", Settings(airtime_scale=0, report_delay_s=0))
+    monkeypatch.setattr(ns, "_publish", lambda app, eui, kind, message: events.append((kind, message)))
+    ns.start()
+    yield ns, events
+    ns.stop()
+
+
+def downlink(data: bytes, item=None):
+    return json.dumps(
+        {
+            "id": str(item or uuid.uuid4()),
+            "devEui": EUI,
+            "confirmed": False,
+            "fPort": 10,
+            "data": base64.b64encode(data).decode(),
+        }
+    ).encode()
+
+
+def wait_for(events, count):
+    deadline = time.monotonic() + 2
+    while len(events) < count and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return events
+
+
+def test_a_downlink_gets_a_txack_with_its_id_then_the_nodes_report(server):
+    ns, events = server
+    item = uuid.uuid4()
+    assert ns.handle_downlink("app", EUI, downlink(codec.encode_light(codec.PwmLight(200, 50)), item)) == "scheduled"
+    (kind1, txack), (kind2, up) = wait_for(events, 2)
+    assert (kind1, txack.queue_item_id, txack.device_info.dev_eui) == ("txack", str(item), EUI)
+    assert kind2 == "up" and up.f_port == 2 and codec.decode_report(up.data).achieved_frequency_mhz == 200_001
+    # What goes on the wire is ChirpStack's protobuf JSON.
+    assert json.loads(json_format.MessageToJson(txack))["queueItemId"] == str(item)
+
+
+def test_a_repeated_id_is_one_queue_item(server):
+    ns, events = server
+    item = uuid.uuid4()
+    ns.handle_downlink("app", EUI, downlink(b"\x00", item))
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00", item)) == "duplicate"
+    assert len(wait_for(events, 2)) == 2
+
+
+def test_a_payload_too_long_for_the_data_rate_is_discarded_with_chirpstacks_log(server):
+    ns, events = server
+    item = uuid.uuid4()
+    assert ns.handle_downlink("app", EUI, downlink(bytes(52), item)) == "too_large"
+    [(kind, log)] = wait_for(events, 1)
+    assert kind == "log" and dict(log.context) == {
+        "max_payload_size": "51",
+        "item_size": "52",
+        "queue_item_id": str(item),
+    }
+
+
+def test_with_real_air_time_the_gateway_refuses_downlinks_over_its_duty_cycle(monkeypatch):
+    ns = VirtualNetworkServer("mqtt://127.0.0.1:1", Settings(airtime_scale=1.0, enforce_duty_cycle=True))
+    events = []
+    monkeypatch.setattr(ns, "_publish", lambda app, eui, kind, message: events.append((kind, message)))
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00")) == "scheduled"
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00")) == "duty_cycle"
+    assert events[-1][1].description == "DUTY_CYCLE_OVERFLOW"
+
+
+def test_malformed_downlinks_are_ignored(server):
+    ns, events = server
+    assert ns.handle_downlink("app", EUI, b"{nope") == "malformed"
+    assert ns.handle_downlink("app", EUI, b'{"id": "x", "fPort": 10}') == "malformed"
+    assert ns.handle_downlink("app", "0000000000000002", downlink(b"\x00")) == "malformed"

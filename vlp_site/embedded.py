@@ -1,0 +1,70 @@
+"""Embedded stand-ins for Redis and an MQTT broker, for ``manage.py run_platform`` with nothing installed.
+
+``python -m vlp_site.embedded mqtt --port 11883`` runs amqtt (an MQTT 3.1.1 broker in
+Python); ``python -m vlp_site.embedded redis --port 16379`` runs fakeredis's TCP server
+(the Redis protocol in Python, with Lua for Channels). Both keep everything in memory
+and listen on loopback only. They are for one developer's machine: production sets
+``REDIS_URL`` and ``MQTT_URL`` to real servers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import signal
+import threading
+
+
+def run_mqtt(host: str, port: int) -> None:
+    from amqtt.broker import Broker
+
+    config = {
+        "listeners": {"default": {"type": "tcp", "bind": f"{host}:{port}"}},
+        "plugins": {"amqtt.plugins.authentication.AnonymousAuthPlugin": {"allow_anonymous": True}},
+    }
+
+    async def serve():
+        broker = Broker(config)
+        await broker.start()
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(signum, stop.set)
+        logging.getLogger("vlp.embedded").info("embedded MQTT broker on %s:%s", host, port)
+        await stop.wait()
+        await broker.shutdown()
+
+    asyncio.run(serve())
+
+
+def run_redis(host: str, port: int) -> None:
+    from fakeredis import TcpFakeServer
+
+    server = TcpFakeServer((host, port), server_type="redis")
+    server.daemon_threads = True
+    stop = threading.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda *_: stop.set())
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    logging.getLogger("vlp.embedded").info("embedded Redis on %s:%s", host, port)
+    while not stop.wait(0.5):
+        pass
+    server.shutdown()
+    server.server_close()
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m vlp_site.embedded")
+    parser.add_argument("service", choices=("mqtt", "redis"))
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, required=True)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("amqtt").setLevel(logging.WARNING)
+    logging.getLogger("transitions").setLevel(logging.WARNING)
+    (run_mqtt if args.service == "mqtt" else run_redis)(args.host, args.port)
+
+
+if __name__ == "__main__":
+    main()

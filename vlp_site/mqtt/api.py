@@ -1,0 +1,64 @@
+"""``GET /api/v1/broker/``: the platform's MQTT broker connection, as the listener sees it."""
+
+from __future__ import annotations
+
+from django.conf import settings
+from drf_spectacular.utils import extend_schema, inline_serializer
+from rest_framework import serializers
+from rest_framework.response import Response
+from rest_framework.views import APIView
+
+from vlp_site.mqtt import status
+from vlp_site.mqtt.connection import parse_mqtt_url
+
+_LISTENER_FIELDS = {
+    "client_id": serializers.CharField(),
+    "running": serializers.BooleanField(),
+    "state": serializers.CharField(help_text="connected, disconnected, stopped or not running"),
+    "since": serializers.DateTimeField(allow_null=True),
+    "detail": serializers.CharField(),
+    "heartbeat_at": serializers.DateTimeField(allow_null=True),
+    "host": serializers.CharField(),
+    "pid": serializers.IntegerField(allow_null=True),
+}
+
+
+class BrokerView(APIView):
+    """Whether the platform is connected to its MQTT broker, and since when.
+
+    ``state`` is ``connected`` when a running listener holds a connection,
+    ``disconnected`` when listeners run but none is connected (``since`` then says
+    since when), and ``no listener`` when none has reported for a while.
+    """
+
+    @extend_schema(
+        responses=inline_serializer(
+            "Broker",
+            {
+                "url": serializers.CharField(help_text="The broker's address, without credentials."),
+                "network_server": serializers.CharField(),
+                "state": serializers.CharField(),
+                "since": serializers.DateTimeField(allow_null=True),
+                "listeners": inline_serializer("BrokerListener", _LISTENER_FIELDS, many=True),
+            },
+        )
+    )
+    def get(self, request):
+        listeners = status.listeners()
+        running = [entry for entry in listeners if entry["running"]]
+        connected = [entry for entry in running if entry["state"] == "connected"]
+        if connected:
+            state, since = "connected", min(entry["since"] for entry in connected)
+        elif running:
+            state, since = "disconnected", min(entry["since"] for entry in running)
+        else:
+            state, since = "no listener", listeners[0]["heartbeat_at"] if listeners else None
+        return Response(
+            {
+                "url": parse_mqtt_url(settings.MQTT_URL).display,
+                "network_server": settings.NETWORK_SERVER,
+                "state": state,
+                "since": since,
+                "listeners": listeners,
+            }
+        )
