@@ -30,14 +30,18 @@ def _caption(detection: dict) -> str:
     parts = [detection.get("node") or "?"]
     fingerprint = detection.get("fingerprint")
     if fingerprint:
-        parts.append(f"{fingerprint['modulation']} {fingerprint['frequency_hz']:.0f} Hz {fingerprint['duty_cycle']:.0%}")
+        parts.append(
+            f"{fingerprint['modulation']} {fingerprint['frequency_hz']:.0f} Hz {fingerprint['duty_cycle']:.0%}"
+        )
     return " ".join(parts)
 
 
 def _label(canvas, text, origin, colour, scale) -> None:
     font_scale = 0.5 * scale
     # A dark outline keeps the text readable on a bright ceiling.
-    cv2.putText(canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, font_scale, (0, 0, 0), max(3, round(3 * scale)), cv2.LINE_AA)
+    cv2.putText(
+        canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, font_scale, (0, 0, 0), max(3, round(3 * scale)), cv2.LINE_AA
+    )
     cv2.putText(canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, font_scale, colour, max(1, round(scale)), cv2.LINE_AA)
 
 

@@ -23,7 +23,10 @@ class Robot(models.Model):
         "ceiling height above the lens (m)", default=1.5, validators=[MinValueValidator(0.1), MaxValueValidator(20)]
     )
     fetch_period_s = models.FloatField(
-        "periodic fetch period (s)", null=True, blank=True, validators=[MinValueValidator(0.5)],
+        "periodic fetch period (s)",
+        null=True,
+        blank=True,
+        validators=[MinValueValidator(0.5)],
         help_text="Empty: no periodic fetching.",
     )
     fetch_generation = models.PositiveIntegerField(default=0, editable=False)
@@ -35,7 +38,8 @@ class Robot(models.Model):
         constraints = [
             models.CheckConstraint(condition=Q(height_m__gt=0), name="robot_height_positive"),
             models.CheckConstraint(
-                condition=Q(fetch_period_s__isnull=True) | Q(fetch_period_s__gte=0.5), name="robot_period_at_least_half_a_second"
+                condition=Q(fetch_period_s__isnull=True) | Q(fetch_period_s__gte=0.5),
+                name="robot_period_at_least_half_a_second",
             ),
         ]
 
@@ -72,7 +76,9 @@ class Capture(models.Model):
         constraints = [
             models.CheckConstraint(condition=Q(state__in=CaptureState.values), name="capture_state_valid"),
             models.CheckConstraint(condition=Q(source__in=CaptureSource.values), name="capture_source_valid"),
-            models.CheckConstraint(condition=~Q(state=CaptureState.FAILED) | ~Q(reason=""), name="capture_failed_has_reason"),
+            models.CheckConstraint(
+                condition=~Q(state=CaptureState.FAILED) | ~Q(reason=""), name="capture_failed_has_reason"
+            ),
         ]
 
     def __str__(self) -> str:

@@ -53,8 +53,13 @@ def robot_client(robot: Robot) -> RobotClient:
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):
     """Keep an uploaded frame as a pending capture; refuse what is not a decodable image."""
     decode_image(data, filename)  # raises ImageError with a message naming the file
-    capture = Capture(testbed=testbed, source=CaptureSource.UPLOAD, created_by=_user(user), detector=detector,
-                      camera={k: v for k, v in camera.items() if k in CAMERA_FIELDS and v is not None})
+    capture = Capture(
+        testbed=testbed,
+        source=CaptureSource.UPLOAD,
+        created_by=_user(user),
+        detector=detector,
+        camera={k: v for k, v in camera.items() if k in CAMERA_FIELDS and v is not None},
+    )
     capture.frame.save(filename or "frame.png", ContentFile(data), save=False)
     capture.save()
     _enqueue(capture)
@@ -65,7 +70,9 @@ def create_robot_capture(*, testbed: Testbed, user, detector: str = "") -> Captu
     """A pending capture whose frame the worker fetches from the testbed's robot."""
     if not Robot.objects.filter(testbed=testbed).exists():
         raise RobotError(f"testbed {testbed.slug} has no robot; set its address first")
-    capture = Capture.objects.create(testbed=testbed, source=CaptureSource.ROBOT, created_by=_user(user), detector=detector)
+    capture = Capture.objects.create(
+        testbed=testbed, source=CaptureSource.ROBOT, created_by=_user(user), detector=detector
+    )
     _enqueue(capture)
     return capture
 
@@ -88,14 +95,27 @@ def run_capture(capture_id: int) -> Capture | None:
     except (RobotError, ImageError, ValueError, KeyError) as exc:
         return _fail(capture, str(exc))
     result = frame.to_dict(image=capture.frame.name)
-    capture.annotated.save(f"capture-{capture.pk}-annotated.png", ContentFile(encode_png(annotate(image, result))), save=False)
+    capture.annotated.save(
+        f"capture-{capture.pk}-annotated.png", ContentFile(encode_png(annotate(image, result))), save=False
+    )
     updated = Capture.objects.filter(pk=capture.pk, state=CaptureState.PENDING).update(
-        state=CaptureState.DONE, result=result, elapsed_ms=frame.elapsed_ms, detector=frame.detector,
-        annotated=capture.annotated.name, frame=capture.frame.name, camera=capture.camera, finished_at=timezone.now(),
+        state=CaptureState.DONE,
+        result=result,
+        elapsed_ms=frame.elapsed_ms,
+        detector=frame.detector,
+        annotated=capture.annotated.name,
+        frame=capture.frame.name,
+        camera=capture.camera,
+        finished_at=timezone.now(),
     )
     if updated:
-        emit(capture.testbed, "capture.done", _summary(capture, result), data={"capture": capture.pk, **_brief(result)},
-             actor=capture.created_by)
+        emit(
+            capture.testbed,
+            "capture.done",
+            _summary(capture, result),
+            data={"capture": capture.pk, **_brief(result)},
+            actor=capture.created_by,
+        )
     capture.refresh_from_db()
     return capture
 
@@ -116,14 +136,23 @@ def _frame_of(capture: Capture):
 
 def _fail(capture: Capture, reason: str) -> Capture:
     updated = Capture.objects.filter(pk=capture.pk, state=CaptureState.PENDING).update(
-        state=CaptureState.FAILED, reason=reason, finished_at=timezone.now(), frame=capture.frame.name or "",
+        state=CaptureState.FAILED,
+        reason=reason,
+        finished_at=timezone.now(),
+        frame=capture.frame.name or "",
         camera=capture.camera,
     )
     if capture.source == CaptureSource.ROBOT:
         Robot.objects.filter(testbed=capture.testbed).update(last_error=reason)
     if updated:
-        emit(capture.testbed, "capture.failed", f"Capture #{capture.pk} failed: {reason}", level=Level.WARNING,
-             data={"capture": capture.pk}, actor=capture.created_by)
+        emit(
+            capture.testbed,
+            "capture.failed",
+            f"Capture #{capture.pk} failed: {reason}",
+            level=Level.WARNING,
+            data={"capture": capture.pk},
+            actor=capture.created_by,
+        )
     capture.refresh_from_db()
     return capture
 
@@ -140,9 +169,7 @@ def _summary(capture: Capture, result: dict) -> str:
     brief = _brief(result)
     names = ", ".join(brief["nodes"]) or "none identified"
     pose = brief["pose"]
-    where = (
-        f"; robot at x={pose['x']:.3f} m, y={pose['y']:.3f} m, yaw={math.degrees(pose['yaw']):.1f}°" if pose else ""
-    )
+    where = f"; robot at x={pose['x']:.3f} m, y={pose['y']:.3f} m, yaw={math.degrees(pose['yaw']):.1f}°" if pose else ""
     return f"Capture #{capture.pk}: {brief['detections']} node(s) found ({names}){where}."
 
 
@@ -161,8 +188,13 @@ def start_periodic(robot: Robot, period_s: float, *, user) -> Robot:
 
     generation = robot.fetch_generation
     transaction.on_commit(lambda: periodic_fetch_task.delay(robot.pk, generation))
-    emit(robot.testbed, "robot.periodic_started", f"Fetching a frame every {period_s:g} s.", actor=user,
-         data={"period_s": period_s})
+    emit(
+        robot.testbed,
+        "robot.periodic_started",
+        f"Fetching a frame every {period_s:g} s.",
+        actor=user,
+        data={"period_s": period_s},
+    )
     return robot
 
 

@@ -17,8 +17,20 @@ class CaptureSerializer(serializers.ModelSerializer):
     class Meta:
         model = Capture
         fields = [
-            "id", "testbed", "source", "state", "reason", "detector", "camera", "result", "elapsed_ms",
-            "frame_url", "annotated_url", "created_by", "created_at", "finished_at",
+            "id",
+            "testbed",
+            "source",
+            "state",
+            "reason",
+            "detector",
+            "camera",
+            "result",
+            "elapsed_ms",
+            "frame_url",
+            "annotated_url",
+            "created_by",
+            "created_at",
+            "finished_at",
         ]
         read_only_fields = fields
 
@@ -51,7 +63,9 @@ class CaptureRequestSerializer(serializers.Serializer):
 
     def validate_detector(self, value):
         if value and value not in available_detectors():
-            raise serializers.ValidationError(f"Unknown detector {value!r}; use one of {', '.join(available_detectors())}.")
+            raise serializers.ValidationError(
+                f"Unknown detector {value!r}; use one of {', '.join(available_detectors())}."
+            )
         return value
 
     def validate(self, attrs):

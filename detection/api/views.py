@@ -43,6 +43,15 @@ class _TestbedScoped:
             raise Http404("This testbed has no robot yet.")
         return robot
 
+    def command_robot(self, call, kind: str, message: str) -> Response:
+        """Send one command to the robot, trace it, and answer with what the robot said."""
+        try:
+            answer = call(services.robot_client(self.get_robot()))
+        except RobotError as exc:
+            return _robot_error(exc)
+        emit(self.get_testbed(), kind, message, actor=self.request.user)
+        return Response(answer)
+
 
 def _robot_error(exc: RobotError) -> Response:
     return Response({"detail": f"The robot did not answer as expected: {exc}"}, status=status.HTTP_502_BAD_GATEWAY)
@@ -75,8 +84,12 @@ class CaptureListView(_TestbedScoped, generics.ListCreateAPIView):
             else:
                 upload = data["frame"]
                 capture = services.create_upload_capture(
-                    testbed=testbed, user=request.user, data=upload.read(), filename=upload.name,
-                    camera={key: data.get(key) for key in services.CAMERA_FIELDS}, detector=data["detector"],
+                    testbed=testbed,
+                    user=request.user,
+                    data=upload.read(),
+                    filename=upload.name,
+                    camera={key: data.get(key) for key in services.CAMERA_FIELDS},
+                    detector=data["detector"],
                 )
         except ImageError as exc:
             raise ValidationError({"frame": [str(exc)]}) from None
@@ -122,8 +135,12 @@ class RobotView(_TestbedScoped, APIView):
         serializer = RobotSerializer(robot, data=request.data)
         serializer.is_valid(raise_exception=True)
         robot = serializer.save(testbed=testbed)
-        emit(testbed, "robot.configured", f"Robot set to {robot.base_url}, ceiling {robot.height_m} m above the lens.",
-             actor=request.user)
+        emit(
+            testbed,
+            "robot.configured",
+            f"Robot set to {robot.base_url}, ceiling {robot.height_m} m above the lens.",
+            actor=request.user,
+        )
         return Response(RobotSerializer(robot).data)
 
 
@@ -142,12 +159,10 @@ class RobotCameraView(_TestbedScoped, APIView):
         self.require(Role.OPERATOR, "change the camera")
         incoming = CameraSettingsSerializer(data=request.data)
         incoming.is_valid(raise_exception=True)
-        try:
-            answer = services.robot_client(self.get_robot()).put_settings(**incoming.validated_data)
-        except RobotError as exc:
-            return _robot_error(exc)
-        emit(self.get_testbed(), "robot.camera", f"Camera settings: {incoming.validated_data}.", actor=request.user)
-        return Response(answer)
+        settings = incoming.validated_data
+        return self.command_robot(
+            lambda robot: robot.put_settings(**settings), "robot.camera", f"Camera settings: {settings}."
+        )
 
 
 class RobotDriveView(_TestbedScoped, APIView):
@@ -157,13 +172,11 @@ class RobotDriveView(_TestbedScoped, APIView):
         incoming = DriveSerializer(data=request.data)
         incoming.is_valid(raise_exception=True)
         command = incoming.validated_data
-        try:
-            answer = services.robot_client(self.get_robot()).drive(**command)
-        except RobotError as exc:
-            return _robot_error(exc)
-        emit(self.get_testbed(), "robot.drive",
-             f"Drive {command['direction']} at {command['speed']:.0%} for {command['duration_ms']} ms.", actor=request.user)
-        return Response(answer)
+        return self.command_robot(
+            lambda robot: robot.drive(**command),
+            "robot.drive",
+            f"Drive {command['direction']} at {command['speed']:.0%} for {command['duration_ms']} ms.",
+        )
 
 
 class RobotPeriodicView(_TestbedScoped, APIView):

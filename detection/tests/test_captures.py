@@ -37,8 +37,12 @@ def scene_testbed(testbed, users):
     for i, light in enumerate(scene.nodes):
         node = Node.objects.create(testbed=testbed, name=light.name, dev_eui=f"{i + 1:016x}", x=light.x, y=light.y)
         configuration = create_configuration(
-            testbed=testbed, user=users["operator"], modulation="pwm", nodes=[node],
-            frequency_hz=int(light.frequency_hz), duty_cycle_pct=round(light.duty_cycle * 100),
+            testbed=testbed,
+            user=users["operator"],
+            modulation="pwm",
+            nodes=[node],
+            frequency_hz=int(light.frequency_hz),
+            duty_cycle_pct=round(light.duty_cycle * 100),
         )
         configuration.node_configurations.update(state=State.APPLIED)
     return scene
@@ -87,7 +91,9 @@ def test_the_annotated_frame_is_served_to_members_only(
     response = client_for(users["viewer"]).get(f"/api/v1/testbeds/lab-a/captures/{capture.pk}/annotated/")
     image = cv2.imdecode(np.frombuffer(b"".join(response.streaming_content), np.uint8), cv2.IMREAD_COLOR)
     assert image.shape[:2] == (detail["result"]["height"], detail["result"]["width"])
-    assert client_for(users["outsider"]).get(f"/api/v1/testbeds/lab-a/captures/{capture.pk}/annotated/").status_code == 404
+    assert (
+        client_for(users["outsider"]).get(f"/api/v1/testbeds/lab-a/captures/{capture.pk}/annotated/").status_code == 404
+    )
 
 
 def test_an_uploaded_frame_is_detected_with_the_camera_figures_given(
@@ -97,8 +103,12 @@ def test_an_uploaded_frame_is_detected_with_the_camera_figures_given(
     data, _, camera = robot.frame(fmt="png")
     from django.core.files.uploadedfile import SimpleUploadedFile
 
-    body = {"frame": SimpleUploadedFile("frame.png", data, content_type="image/png"),
-            "focal_px": camera.focal_px, "row_time_us": camera.row_time_us, "height_m": camera.height_m}
+    body = {
+        "frame": SimpleUploadedFile("frame.png", data, content_type="image/png"),
+        "focal_px": camera.focal_px,
+        "row_time_us": camera.row_time_us,
+        "height_m": camera.height_m,
+    }
     with django_capture_on_commit_callbacks(execute=True):
         response = client_for(users["operator"]).post("/api/v1/testbeds/lab-a/captures/", body, format="multipart")
     assert response.status_code == 202, response.content
@@ -153,16 +163,20 @@ def test_running_a_capture_twice_changes_nothing_the_second_time(
 def test_the_robot_is_driven_and_its_camera_set_through_the_platform(client_for, users, robot):
     client = client_for(users["operator"])
     before = robot.robot.pose
-    response = client.post("/api/v1/testbeds/lab-a/robot/drive/",
-                           {"direction": "forward", "speed": 1.0, "duration_ms": 500}, format="json")
+    response = client.post(
+        "/api/v1/testbeds/lab-a/robot/drive/", {"direction": "forward", "speed": 1.0, "duration_ms": 500}, format="json"
+    )
     assert response.status_code == 200, response.content
     assert robot.robot.pose != before
     assert client.put("/api/v1/testbeds/lab-a/robot/camera/", {"exposure_us": 200}, format="json").status_code == 200
     assert client.get("/api/v1/testbeds/lab-a/robot/camera/").json()["exposure_us"] == 200
     assert client.post("/api/v1/testbeds/lab-a/robot/drive/", {"direction": "up"}, format="json").status_code == 400
-    assert client_for(users["viewer"]).post(
-        "/api/v1/testbeds/lab-a/robot/drive/", {"direction": "stop"}, format="json"
-    ).status_code == 403
+    assert (
+        client_for(users["viewer"])
+        .post("/api/v1/testbeds/lab-a/robot/drive/", {"direction": "stop"}, format="json")
+        .status_code
+        == 403
+    )
 
 
 def test_periodic_fetching_starts_runs_and_stops(users, robot, testbed, media, client_for):
