@@ -54,8 +54,12 @@ print(Token.objects.get_or_create(user=user)[0].key)
 
 def percentiles(samples_ms: list[float]) -> dict[str, float]:
     qs = statistics.quantiles(samples_ms, n=100, method="inclusive")
-    return {"p50_ms": round(qs[49], 2), "p99_ms": round(qs[98], 2), "max_ms": round(max(samples_ms), 2),
-            "n": len(samples_ms)}
+    return {
+        "p50_ms": round(qs[49], 2),
+        "p99_ms": round(qs[98], 2),
+        "max_ms": round(max(samples_ms), 2),
+        "n": len(samples_ms),
+    }
 
 
 def timed(conn, method, path, headers, body=None, expect=200) -> float:
@@ -72,12 +76,19 @@ def timed(conn, method, path, headers, body=None, expect=200) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--requests", type=int, default=300)
-    parser.add_argument("--database-url", default=os.environ.get("BENCH_DATABASE_URL",
-                                                                 "postgres://postgres@127.0.0.1:5432/vlp_bench"))
+    parser.add_argument(
+        "--database-url", default=os.environ.get("BENCH_DATABASE_URL", "postgres://postgres@127.0.0.1:5432/vlp_bench")
+    )
     args = parser.parse_args()
 
     data_dir = tempfile.mkdtemp(prefix="vlp-bench-")
-    env = {**os.environ, "DJANGO_SETTINGS_MODULE": "vlp_site.settings", "DATABASE_URL": args.database_url, "VLP_DATA_DIR": data_dir, "LOG_LEVEL": "WARNING"}
+    env = {
+        **os.environ,
+        "DJANGO_SETTINGS_MODULE": "vlp_site.settings",
+        "DATABASE_URL": args.database_url,
+        "VLP_DATA_DIR": data_dir,
+        "LOG_LEVEL": "WARNING",
+    }
     env.pop("REDIS_URL", None)
     name = args.database_url.rsplit("/", 1)[1]
     admin_url = args.database_url.rsplit("/", 1)[0] + "/postgres"
@@ -88,9 +99,19 @@ def main() -> None:
 
     port = free_port()
     server = subprocess.Popen(
-        [str(Path(PY).parent / "uvicorn"), "vlp_site.asgi:application", "--port", str(port), "--lifespan", "off",
-         "--no-access-log", "--log-level", "warning"],
-        cwd=ROOT, env=env,
+        [
+            str(Path(PY).parent / "uvicorn"),
+            "vlp_site.asgi:application",
+            "--port",
+            str(port),
+            "--lifespan",
+            "off",
+            "--no-access-log",
+            "--log-level",
+            "warning",
+        ],
+        cwd=ROOT,
+        env=env,
     )
     try:
         conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
@@ -111,9 +132,16 @@ def main() -> None:
         dev_euis = [f"{i:016x}" for i in range(100)]
         posts = []
         for k in range(args.requests // 3 + 10):
-            body = json.dumps({"testbed": "bench", "modulation": "pwm", "nodes": dev_euis,
-                               "frequency_hz": 100 + 150 * (k % 400), "duty_cycle_pct": 50,
-                               "step": {"frequency_hz": 1}})
+            body = json.dumps(
+                {
+                    "testbed": "bench",
+                    "modulation": "pwm",
+                    "nodes": dev_euis,
+                    "frequency_hz": 100 + 150 * (k % 400),
+                    "duty_cycle_pct": 50,
+                    "step": {"frequency_hz": 1},
+                }
+            )
             elapsed = timed(conn, "POST", "/api/v1/configurations/", headers, body, expect=201)
             if k >= 10:  # warm-up
                 posts.append(elapsed)
@@ -127,8 +155,9 @@ def main() -> None:
         "get_nodes_200": {**percentiles(listing), "target_p99_ms": 40},
         "post_configuration_100_nodes": {**percentiles(posts), "target_p99_ms": 150},
     }
-    result["targets_met"] = (result["get_nodes_200"]["p99_ms"] <= 40
-                             and result["post_configuration_100_nodes"]["p99_ms"] <= 150)
+    result["targets_met"] = (
+        result["get_nodes_200"]["p99_ms"] <= 40 and result["post_configuration_100_nodes"]["p99_ms"] <= 150
+    )
     print(json.dumps(result, indent=2))
 
 

@@ -72,7 +72,12 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
         .order_by("-queued_at", "-pk")
         .values("pk")[:1]
     )
-    ids = Node.objects.filter(testbed=testbed).order_by().annotate(newest=Subquery(newest)).values_list("newest", flat=True)
+    ids = (
+        Node.objects.filter(testbed=testbed)
+        .order_by()
+        .annotate(newest=Subquery(newest))
+        .values_list("newest", flat=True)
+    )
     rows = NodeConfiguration.objects.filter(pk__in=[pk for pk in ids if pk is not None]).select_related("node")
     return {row.node_id: row for row in rows}
 
