@@ -87,6 +87,8 @@ class NodeConfiguration(models.Model):
         # Serves "each node's newest row" (current and intended lights).
         indexes = [
             models.Index(fields=["node", "-queued_at", "-id"], name="nodeconfig_node_newest_first"),
+            # Serves the fingerprint-clash check: the few rows at a requested frequency.
+            models.Index(fields=["frequency_hz"], name="nodeconfig_frequency"),
             # Serves the pacing (a testbed's latest planned send) and the sweeps of overdue rows.
             models.Index(fields=["state", "expected_send_at"], name="nodeconfig_state_send_time"),
             models.Index(fields=["expected_send_at"], name="nodeconfig_send_time"),

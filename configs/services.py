@@ -10,12 +10,12 @@ node rows are saved in one transaction: all or nothing.
 from __future__ import annotations
 
 import datetime as dt
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 
 from django.db import transaction
-from django.db.models import OuterRef, Subquery
+from django.db.models import Exists, OuterRef, Q, Subquery
 from django.utils import timezone
 
 from configs import codec, delivery, pacing, tasks
@@ -82,6 +82,24 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
     return {row.node_id: row for row in rows}
 
 
+def _intended_at(testbed: Testbed, frequencies: Collection[int], exclude_node_ids: Collection[int]):
+    """Other nodes' intended lights at one of ``frequencies``: the only ones a request can clash with.
+
+    Starts from the few rows at those frequencies (indexed) and keeps each only if
+    no newer non-failed row of its node exists, instead of probing every node.
+    """
+    states = (*PENDING_STATES, State.APPLIED)
+    newer = NodeConfiguration.objects.filter(node=OuterRef("node"), state__in=states).filter(
+        Q(queued_at__gt=OuterRef("queued_at")) | Q(queued_at=OuterRef("queued_at"), pk__gt=OuterRef("pk"))
+    )
+    return (
+        NodeConfiguration.objects.filter(node__testbed=testbed, state__in=states, frequency_hz__in=frequencies)
+        .exclude(node_id__in=exclude_node_ids)
+        .filter(~Exists(newer))
+        .select_related("node")
+    )
+
+
 def _resolve(
     modulation: str, base: Mapping[str, int | None], step: Mapping[str, int], index: int
 ) -> dict[str, int | None]:
@@ -133,9 +151,10 @@ def _check_nodes(testbed: Testbed, nodes: Sequence[Node], errors: _Errors) -> No
 def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightConfig]], errors: _Errors) -> None:
     owner: dict[tuple, str] = {}
     planned_ids = {node.pk for node, _ in planned}
-    for other_id, row in intended_lights(testbed).items():
+    frequencies = {light.frequency_hz for _, light in planned if fingerprint(light) is not None}
+    for row in _intended_at(testbed, frequencies, planned_ids):
         key = fingerprint(row.light)
-        if other_id not in planned_ids and key is not None:
+        if key is not None:
             owner[key] = f"{row.node.name} ({row.node.dev_eui}), which already shows it"
     for node, light in planned:
         key = fingerprint(light)
