@@ -63,7 +63,6 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
         configuration = self.get_queryset().get(pk=configuration.pk)
         return Response(self.get_serializer(configuration).data, status=status.HTTP_201_CREATED)
 
-
     @extend_schema(request=None, responses={200: CancelResultSerializer})
     @action(detail=True, methods=["post"])
     def cancel(self, request, pk=None):
@@ -106,9 +105,7 @@ class TestbedLightsView(generics.ListAPIView):
             intended = services.intended_lights(testbed)
             context["current"] = current
             # Pending: the intended light when it is not the current one yet.
-            context["pending"] = {
-                node_id: row for node_id, row in intended.items() if current.get(node_id) != row
-            }
+            context["pending"] = {node_id: row for node_id, row in intended.items() if current.get(node_id) != row}
         return context
 
 
