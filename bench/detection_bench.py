@@ -1,7 +1,7 @@
 """Detection bench: ours (``blob``) against the thesis's pipeline (``cht``) on fresh
-synthetic frames of both presets; prints its figures as JSON.
+synthetic frames of the presets; prints its figures as JSON.
 
-    .venv/bin/python bench/detection_bench.py [--quick] [--frames N] [--seed S]
+    .venv/bin/python bench/detection_bench.py [--quick] [--frames N] [--seed S] [--phone-frames N]
 
 Frames are rendered in memory from a seed that is printed (by default a new one
 every run, never one of the seeds the detectors were tuned on: 1–13), encoded and
@@ -11,6 +11,14 @@ best of three runs of the same frame, the detectors interleaved frame by frame, 
 both see the same machine load. The thesis's figures (Table 6.2: recall 98.2 %,
 precision 96.6 %, F1 0.974, 18.4 ms a frame) are printed beside ours with the
 targets of issue 5.
+
+Identification is also scored on the nodes whose stripes the frame *resolves*
+(:func:`detection.evaluation.stripes_resolved`: at least three stripe periods
+across the node's rows in the frame, and an exposure short enough to leave the
+stripes at least half the light's swing), with the share of those whose frequency
+is read within 1 %. The ``phone`` preset renders full-resolution 33 MP
+photographs (7008×4672, 20 µs rows, LEDs at 2–4 kHz); only ours runs on it (the
+Hough transform over radii up to 1 400 px would take minutes a frame).
 """
 
 from __future__ import annotations
@@ -36,6 +44,10 @@ THESIS = {"recall": 0.982, "precision": 0.966, "f1": 0.974, "ms_per_frame": 18.4
 TUNED_SEEDS = set(range(1, 14))
 TARGET_RECALL = 0.995
 TARGET_PRECISION = 0.990
+TARGET_RESOLVED_ACCURACY = 0.98
+TARGET_WRONG_SHARE = 0.005
+TARGET_MS = {"640x480": 0.5, "1280x720": 1.5, "7008x4672": 100.0}
+TARGET_SPEEDUP = 3.0
 
 
 def fresh_seed() -> int:
@@ -63,6 +75,22 @@ def run_preset(preset: str, seed: int, frames: int, detectors: list[str], repeat
     return {name: s.summary() for name, s in scores.items()}
 
 
+def speed_ratios(results: dict) -> dict:
+    """How many times longer the thesis's pipeline takes than ours, per preset and size."""
+    out = {}
+    for preset, by_detector in results.items():
+        ours, ref = by_detector.get("blob"), by_detector.get("cht")
+        if ours is None or ref is None:
+            continue
+        entry = {"all": round(ref["ms_per_frame_median"] / ours["ms_per_frame_median"], 2)}
+        for size, ms in ours["ms_per_frame_median_by_size"].items():
+            other = ref["ms_per_frame_median_by_size"].get(size)
+            if other and ms:
+                entry[size] = round(other / ms, 2)
+        out[preset] = entry
+    return out
+
+
 def verdicts(results: dict) -> dict:
     """Issue 5's targets, checked on every preset."""
     out = {}
@@ -70,16 +98,29 @@ def verdicts(results: dict) -> dict:
         ours, ref = by_detector.get("blob"), by_detector.get("cht")
         if ours is None:
             continue
+        ident = ours["identification"]
+        resolved = ident["resolvable"]
         checks = {
             "recall >= 99.5 %": ours["recall"] >= TARGET_RECALL,
             "precision >= 99.0 %": ours["precision"] >= TARGET_PRECISION,
             "beats thesis recall": ours["recall"] > THESIS["recall"],
             "beats thesis precision": ours["precision"] > THESIS["precision"],
             "beats thesis F1": ours["f1"] > THESIS["f1"],
-            "beats thesis ms/frame": (ours["ms_per_frame_median"] or 0) < THESIS["ms_per_frame"],
+            "resolvable nodes named >= 98 %": resolved["accuracy"] is None or resolved["accuracy"] >= 0.98,
+            "wrong names <= 0.5 % of detections": (ident["wrong_share_of_detections"] or 0.0) <= TARGET_WRONG_SHARE,
         }
+        loc = ours["localisation"]
+        if loc["position_error_m_median"] is not None:
+            checks["position median <= 1 cm"] = loc["position_error_m_median"] <= 0.01
+            checks["position p95 <= 3 cm"] = loc["position_error_m_p95"] <= 0.03
+        for size, ms in ours["ms_per_frame_median_by_size"].items():
+            if size in TARGET_MS:
+                checks[f"{size} median <= {TARGET_MS[size]:g} ms"] = ms <= TARGET_MS[size]
         if ref is not None:
             checks["faster than cht"] = ours["ms_per_frame_median"] < ref["ms_per_frame_median"]
+            checks[f">= {TARGET_SPEEDUP:g}x faster than cht"] = (
+                ref["ms_per_frame_median"] >= TARGET_SPEEDUP * ours["ms_per_frame_median"]
+            )
         out[preset] = checks
     return out
 
@@ -89,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="60 frames a preset instead of 400")
     parser.add_argument("--frames", type=int, default=None, help="frames per preset")
     parser.add_argument("--seed", type=int, default=None, help="default: a fresh one, printed")
-    parser.add_argument("--presets", default="thesis,hard")
+    parser.add_argument("--presets", default="thesis,hard,phone")
+    parser.add_argument("--phone-frames", type=int, default=3, help="33 MP frames of the phone preset")
     parser.add_argument("--detectors", default="blob,cht")
     parser.add_argument("--repeats", type=int, default=3, help="runs per frame; the fastest is timed")
     args = parser.parse_args(argv)
@@ -101,14 +143,20 @@ def main(argv: list[str] | None = None) -> int:
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
     print(f"seed {seed}, {frames} frames per preset", file=sys.stderr)
     started = time.monotonic()
-    results = {p: run_preset(p, seed + k, frames, detectors, args.repeats) for k, p in enumerate(presets)}
+    counts = {p: (args.phone_frames if p == "phone" else frames) for p in presets}
+    results = {
+        p: run_preset(p, seed + k, counts[p], [d for d in detectors if p != "phone" or d == "blob"], args.repeats)
+        for k, p in enumerate(presets)
+        if counts[p] > 0
+    }
     report = {
         "seed": seed,
         "seeds_by_preset": {p: seed + k for k, p in enumerate(presets)},
-        "frames_per_preset": frames,
+        "frames_per_preset": counts,
         "opencv_threads": cv2.getNumThreads(),
         "thesis_table_6_2": THESIS,
         "results": results,
+        "speed_ratio_cht_over_blob": speed_ratios(results),
         "targets": verdicts(results),
         "bench_seconds": round(time.monotonic() - started, 1),
     }

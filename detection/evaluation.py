@@ -6,6 +6,16 @@ clipped boxes (greedy by score, each used once). Ground truth flagged ``ignore``
 a miss nor, when found, as a false alarm. Identification is judged on the
 matched detections: correct, wrong or unknown. Localisation compares the pose
 with the frame's true pose.
+
+A node's stripes are *resolved* by a frame (:func:`stripes_resolved`) when the
+rows of it inside the frame span at least ``RESOLVE_MIN_PERIODS`` stripe periods
+and the exposure leaves the stripes at least ``RESOLVE_MIN_CONTRAST`` of the
+light's own swing (a row averages the light over the exposure: a PWM pulse
+shorter than the exposure never reaches its on level, a sine loses
+``|sinc(f·exposure)|``; of a saturated node's stripes only what stays below full
+scale and is not filled by blooming is left; the renderer records this as
+``stripe_contrast``). Only these nodes can be asked to be named from their
+stripes; identification and frequency accuracy are reported on them separately.
 """
 
 from __future__ import annotations
@@ -20,8 +30,77 @@ from detection.camera import Camera, Pose, wrap_angle
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
 from detection.pipeline import FrameResult, detector_named, process_frame
+from detection.render.physics import Waveform, row_means
 
 IOU_MATCH = 0.5
+RESOLVE_MIN_PERIODS = 3.0
+RESOLVE_MIN_CONTRAST = 0.5
+FULL_SCALE_DN = 255.0
+FREQ_TOLERANCE = 0.01  # a frequency estimate "within 1 %"
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """What a frame shows of a node's stripes."""
+
+    periods: float  # stripe periods across the node's rows inside the frame
+    contrast: float  # stripe swing left by the exposure, share of the light's swing
+    resolved: bool
+
+
+def stripe_contrast(
+    modulation: str, frequency_hz: float, duty: float, exposure_us: float, on_level_dn: float | None = None
+) -> float:
+    """Peak-to-peak of the row means over one period, relative to the light's swing;
+    with ``on_level_dn`` (the node's signal fully on) both are clipped at the 8-bit
+    full scale first, so a saturated node whose dips stay above it shows none."""
+    if frequency_hz <= 0:
+        return 0.0
+    if not exposure_us or exposure_us <= 0:
+        return 1.0
+    wave = (
+        Waveform(modulation, frequency_hz, duty, 0.5, 0.5)
+        if modulation == "sin"
+        else Waveform("pwm", frequency_hz, duty)
+    )
+    steps = 256
+    rows = np.arange(steps)
+    means = row_means(wave, rows, 0.0, 1e6 / (frequency_hz * steps), exposure_us)
+    swing = 1.0 if wave.kind == "pwm" else 2.0 * wave.amplitude
+    if on_level_dn:
+        full = min(FULL_SCALE_DN, on_level_dn)
+        lo = min(FULL_SCALE_DN, on_level_dn * float(means.min()))
+        hi = min(FULL_SCALE_DN, on_level_dn * float(means.max()))
+        floor = on_level_dn * (1.0 - swing) if wave.kind == "sin" else 0.0
+        return float((hi - lo) / max(full - min(full, floor), 1e-9))
+    return float((means.max() - means.min()) / swing)
+
+
+def stripes_resolved(obj: dict, camera: dict | None, frame_height: int | None) -> Resolution | None:
+    """Whether a ground-truth node's stripes are resolved by its frame (see module doc);
+    None when the record lacks what it takes to say."""
+    fp = obj.get("fingerprint") or {}
+    if not camera or not camera.get("row_time_us") or not fp.get("frequency_hz") or "center" not in obj:
+        return None
+    f = float(fp["frequency_hz"])
+    cy, r = float(obj["center"][1]), float(obj.get("radius", 0.0))
+    height = float(frame_height) if frame_height else cy + r
+    rows = max(0.0, min(height, cy + r) - max(0.0, cy - r))
+    periods = rows * f * float(camera["row_time_us"]) * 1e-6
+    # The renderer records what the sensor kept of the stripes (blooming included);
+    # without it, the exposure blur and clipping alone are computed here.
+    contrast = (
+        obj["stripe_contrast"]
+        if "stripe_contrast" in obj
+        else stripe_contrast(
+            fp.get("modulation", "pwm"),
+            f,
+            float(fp.get("duty_cycle", 0.5)),
+            float(camera.get("exposure_us") or 0.0),
+            obj.get("on_level_dn"),
+        )
+    )
+    return Resolution(periods, contrast, periods >= RESOLVE_MIN_PERIODS and contrast >= RESOLVE_MIN_CONTRAST)
 
 
 def box_iou(a, b) -> float:
@@ -92,6 +171,13 @@ class DetectorScore:
     id_wrong: int = 0
     id_unknown: int = 0
     id_on_false_alarms: int = 0
+    resolvable: int = 0  # matched nodes whose stripes the frame resolves
+    res_correct: int = 0
+    res_wrong: int = 0
+    res_unknown: int = 0
+    res_freq_ok: int = 0  # resolvable nodes read within FREQ_TOLERANCE
+    periods3: int = 0  # matched nodes with at least three periods in view, any exposure
+    periods3_freq_ok: int = 0
     fp_known: int = 0
     freq_errors: list[float] = field(default_factory=list)
     duty_errors: list[float] = field(default_factory=list)
@@ -102,6 +188,7 @@ class DetectorScore:
     pos_errors: list[float] = field(default_factory=list)
     yaw_errors: list[float] = field(default_factory=list)
     times_ms: list[float] = field(default_factory=list)
+    times_by_size: dict[str, list[float]] = field(default_factory=dict)
     failures: list[dict] = field(default_factory=list)
 
     def add(self, result: FrameResult, record: dict, frame_id: str) -> None:
@@ -112,6 +199,8 @@ class DetectorScore:
         self.fn += len(match.fn)
         self.ignored += match.ignored
         self.times_ms.append(result.elapsed_ms)
+        self.times_by_size.setdefault(f"{result.width}x{result.height}", []).append(result.elapsed_ms)
+        camera, height = record.get("camera"), record.get("height")
         for d, o in match.tp:
             if d.node is None:
                 self.id_unknown += 1
@@ -119,6 +208,22 @@ class DetectorScore:
                 self.id_correct += 1
             else:
                 self.id_wrong += 1
+            res = stripes_resolved(o, camera, height)
+            if res is not None:
+                truth_f = float(o["fingerprint"]["frequency_hz"])
+                f_ok = d.fingerprint is not None and abs(d.fingerprint.frequency_hz / truth_f - 1.0) <= FREQ_TOLERANCE
+                if res.periods >= RESOLVE_MIN_PERIODS:
+                    self.periods3 += 1
+                    self.periods3_freq_ok += int(f_ok)
+                if res.resolved:
+                    self.resolvable += 1
+                    self.res_freq_ok += int(f_ok)
+                    if d.node is None:
+                        self.res_unknown += 1
+                    elif d.node == o["name"]:
+                        self.res_correct += 1
+                    else:
+                        self.res_wrong += 1
             if d.fingerprint is not None:
                 self.fp_known += 1
                 truth = o["fingerprint"]
@@ -166,6 +271,24 @@ class DetectorScore:
                 "unknown": self.id_unknown,
                 "accuracy_of_identified": round(self.id_correct / ided, 5) if ided else None,
                 "named_false_alarms": self.id_on_false_alarms,
+                "wrong_share_of_detections": (
+                    round((self.id_wrong + self.id_on_false_alarms) / (self.tp + self.fp), 5)
+                    if self.tp + self.fp
+                    else None
+                ),
+                "resolvable": {
+                    "rule": f"periods >= {RESOLVE_MIN_PERIODS:g} and stripe contrast >= {RESOLVE_MIN_CONTRAST:g}",
+                    "nodes": self.resolvable,
+                    "correct": self.res_correct,
+                    "wrong": self.res_wrong,
+                    "unknown": self.res_unknown,
+                    "accuracy": round(self.res_correct / self.resolvable, 5) if self.resolvable else None,
+                    "frequency_within_1pct": round(self.res_freq_ok / self.resolvable, 5) if self.resolvable else None,
+                },
+                "three_periods_visible": {
+                    "nodes": self.periods3,
+                    "frequency_within_1pct": round(self.periods3_freq_ok / self.periods3, 5) if self.periods3 else None,
+                },
             },
             "fingerprint": {
                 "read": self.fp_known,
@@ -183,6 +306,7 @@ class DetectorScore:
             },
             "ms_per_frame_median": _q(self.times_ms, 50, 3),
             "ms_per_frame_p95": _q(self.times_ms, 95, 3),
+            "ms_per_frame_median_by_size": {k: _q(v, 50, 3) for k, v in sorted(self.times_by_size.items())},
         }
 
 

@@ -7,15 +7,20 @@ profile*, then:
 
 - **period**: the peak of a harmonic-weighted periodogram (fundamental plus half
   the second and a third of the third harmonic, which keeps a pulse train's
-  strong harmonics from being taken for its frequency), refined by parabolic
-  interpolation; frequency = 1e6 / (period · row_time_us);
+  strong harmonics from being taken for its frequency) of the profile less a
+  quadratic baseline (the diffuser's fall-off), refined by a least-squares fit
+  of three harmonics over that baseline; frequency = 1e6 / (period · row_time_us).
+  When half the frequency explains the profile clearly better, the reading was a
+  second harmonic of a period too long for the node (``too_few_periods``);
 - **duty cycle**: the share of rows above the middle of the profile's range,
   counted over whole periods. Exact for an exposure-blurred PWM while the node is
   not saturated; saturation clips the top and biases it upwards by at most the
   exposure over the period;
 - **modulation**: a sine is symmetric (half its period above its middle), so a
   bright fraction far from one half is a PWM; near one half, a PWM profile sits at
-  its two levels while a sine spends a third of its time between them;
+  its two levels while a sine spends a third of its time between them; once the
+  exposure is near or past a pulse's on (or off) time, or the top is clipped,
+  the duty is only bounded (``StripeReading.duty_range``, which identification uses);
 - **confidence**, and ``None`` with a reason instead of a guess when the frame
   cannot show enough: fewer than ``MIN_PERIODS`` periods across the node
   (``too_few_periods``), stripes washed out by a long exposure or saturation
@@ -35,9 +40,11 @@ from detection.lights import Fingerprint
 
 MIN_PERIODS = 2.0
 MIN_DEPTH = 0.12
-MIN_R2 = 0.5
+MIN_R2 = 0.65
 MIN_ROWS = 8
 PWM_SQUARENESS = 0.72
+SUBHARMONIC_GAIN = 0.08
+SATURATED_DN = 235.0  # a profile topping out here was clipped (a tinted white clips below 255 in gray)
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,9 @@ class StripeReading:
     periods: float = 0.0
     depth: float = 0.0
     r2: float = 0.0
+    # The duties the profile is consistent with: an exposure longer than a PWM's
+    # on (or off) time shows every pulse (or dip) one exposure wide, whatever the duty.
+    duty_range: tuple[float, float] | None = None
 
 
 def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_share: float = 0.6) -> np.ndarray:
@@ -96,11 +106,12 @@ def read_stripes(
     srt = np.sort(prof)
     lo, hi = float(srt[int(0.05 * (n - 1))]), float(srt[int(round(0.95 * (n - 1)))])
     depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
-    t = np.arange(n, dtype=np.float64)
-    # Remove level and slope (the diffuser's fall-off, a halo gradient) before the search.
-    tc = t - t.mean()
-    slope = float(np.dot(tc, prof)) / float(np.dot(tc, tc))
-    y = prof - prof.mean() - slope * tc
+    # Washed out first: a flat profile has no period worth counting (or searching for).
+    if depth < MIN_DEPTH or hi - lo < 6.0:
+        return StripeReading(None, "washed_out", 0.0, depth)
+    # Remove level, slope and curvature (a halo gradient, the diffuser's fall-off
+    # towards the rim) before the search.
+    y = prof - _baseline(n) @ (_baseline(n).T @ prof)
     freqs, power = _spectrum(y)
     usable = np.nonzero((freqs >= 1.0 / n) & (freqs <= 0.45))[0]
     if usable.size < 3:
@@ -118,18 +129,21 @@ def read_stripes(
         denom = a - 2 * b + c
         if denom < 0:
             f += float(np.clip(0.5 * (a - c) / denom, -1.0, 1.0)) * float(freqs[1])
-    # Washed out first: a flat profile has no period worth counting.
-    if depth < MIN_DEPTH or hi - lo < 6.0:
-        return StripeReading(None, "washed_out", f * n, depth)
     if f * n < 0.8 * MIN_PERIODS:
         return StripeReading(None, "too_few_periods", f * n, depth)
-    f = _refine(y, f)
+    f, explained = _refine(y, f)
     periods = f * n
-    r2 = _harmonic_r2(y, f)
+    total = float(np.dot(y, y))  # y has no mean left
+    r2 = float(explained / total) if total > 0 else 0.0
     if periods < MIN_PERIODS:
         return StripeReading(None, "too_few_periods", periods, depth, r2)
     if r2 < MIN_R2:
         return StripeReading(None, "not_periodic", periods, depth, r2)
+    # A pulse train seen over too few periods can pass its second harmonic off as
+    # its frequency: when half the frequency explains the profile clearly better,
+    # the true period is too long for this node.
+    if periods < 2 * MIN_PERIODS + 2 and _harmonic_r2(y, 0.5 * f) > r2 + SUBHARMONIC_GAIN:
+        return StripeReading(None, "too_few_periods", 0.5 * periods, depth, r2)
     period_rows = 1.0 / f
     whole = int(math.floor(periods)) * period_rows
     span = prof[: max(2, int(round(whole)))]
@@ -140,14 +154,39 @@ def read_stripes(
     # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
     # cannot pass for one however blurred; near 50 % only its flat tops tell.
     modulation = "pwm" if abs(duty - 0.5) > 0.12 or squareness >= PWM_SQUARENESS else "sin"
+    duty_range = None
     if modulation == "sin":
         duty = 0.5
     elif camera.exposure_us:
-        duty = _unblur_duty(duty, float(camera.exposure_us) / (period_rows * float(camera.row_time_us)), lo, hi, bg)
+        e = float(camera.exposure_us) / (period_rows * float(camera.row_time_us))
+        duty_range = _duty_range(duty, e, saturated=hi >= SATURATED_DN)
+        duty = _unblur_duty(duty, e, lo, hi, bg)
     frequency = 1e6 / (period_rows * float(camera.row_time_us))
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
-    return StripeReading(fp, None, periods, depth, r2)
+    return StripeReading(fp, None, periods, depth, r2, duty_range)
+
+
+def _duty_range(measured: float, e: float, slack: float = 0.12, saturated: bool = False) -> tuple[float, float] | None:
+    """The duties a measured bright fraction allows once the exposure (``e`` periods)
+    is near or past the pulse's on or off time, or None when it pins the duty down.
+
+    A pulse shorter than the exposure reads ``e`` wide whatever its width; so does a
+    dip: only an upper (or lower) bound is left. A saturated profile's clipped top
+    widens every pulse by up to ``e``, so its duty may be that much below the reading.
+    """
+    if not 0.0 < e < 1.0:
+        return None
+    ranges = []
+    if measured <= 0.5 + slack and measured < e + slack:
+        ranges.append((0.0, min(1.0, max(measured, e) + slack)))
+    if measured >= 0.5 - slack and measured > 1.0 - e - slack:
+        ranges.append((max(0.0, min(measured, 1.0 - e) - slack), 1.0))
+    if saturated and e > 0.5 * slack:
+        ranges.append((max(0.0, measured - e - slack), min(1.0, measured + slack)))
+    if not ranges:
+        return None
+    return (min(r[0] for r in ranges), max(r[1] for r in ranges))
 
 
 def _unblur_duty(measured: float, e: float, lo: float, hi: float, background: float) -> float:
@@ -169,35 +208,54 @@ def _unblur_duty(measured: float, e: float, lo: float, hi: float, background: fl
     return measured
 
 
-def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 9, rounds: int = 2) -> float:
-    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``.
+_BASELINES: dict[int, np.ndarray] = {}
+
+
+def _baseline(n: int) -> np.ndarray:
+    """An orthonormal basis (n × 3) of a quadratic over ``n`` rows, cached by length."""
+    q = _BASELINES.get(n)
+    if q is None:
+        t = np.linspace(-1.0, 1.0, n)
+        q, _ = np.linalg.qr(np.column_stack([np.ones(n), t, t * t]))
+        if len(_BASELINES) < 4096:
+            _BASELINES[n] = q
+    return q
+
+
+def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 9, rounds: int = 2) -> tuple[float, float]:
+    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``, and
+    the variance it explains (over a quadratic baseline).
 
     The periodogram peak is biased when only two or three periods are in view;
     a least-squares fit is not. All candidate frequencies are fitted at once
     (batched normal equations).
     """
-    t = np.arange(y.size, dtype=np.float64)
+    n = y.size
+    t = np.arange(n, dtype=np.float64)
+    k = np.array([1.0, 2.0, 3.0])
+    a = np.empty((steps, n, 9))
+    a[:, :, :3] = _baseline(n)
+    eye = 1e-9 * np.eye(9)
     for _ in range(rounds):
         grid = f * (1.0 + np.linspace(-span, span, steps))
-        cols = [np.ones((steps, y.size))]
-        for k in (1, 2, 3):
-            phase = 2 * np.pi * k * grid[:, None] * t[None, :]
-            keep = (k * grid < 0.5)[:, None]
-            cols += [np.cos(phase) * keep, np.sin(phase) * keep]
-        a = np.stack(cols, axis=2)  # steps × n × 7
-        ata = np.einsum("sni,snj->sij", a, a) + 1e-9 * np.eye(7)
-        aty = np.einsum("sni,n->si", a, y)
-        coef = np.linalg.solve(ata, aty[:, :, None])[:, :, 0]
-        explained = np.einsum("si,si->s", coef, aty)
-        f = float(grid[int(np.argmax(explained))])
+        phase = (2 * np.pi) * (grid[:, None] * k)[:, None, :] * t[None, :, None]  # steps × n × 3
+        keep = (grid[:, None] * k < 0.5)[:, None, :]
+        a[:, :, 3:6] = np.cos(phase) * keep
+        a[:, :, 6:] = np.sin(phase) * keep
+        at = a.transpose(0, 2, 1)
+        aty = at @ y
+        coef = np.linalg.solve(at @ a + eye, aty[:, :, None])[:, :, 0]
+        explained = np.sum(coef * aty, axis=1)
+        best = int(np.argmax(explained))
+        f, most = float(grid[best]), float(explained[best])
         span /= steps / 2.0
-    return f
+    return f, most
 
 
 def _harmonic_r2(y: np.ndarray, f: float, harmonics: int = 3) -> float:
     """Share of the detrended profile's variance a 3-harmonic series at ``f`` explains."""
     t = np.arange(y.size, dtype=np.float64)
-    cols = [np.ones_like(t)]
+    cols = list(_baseline(y.size).T)
     for k in range(1, harmonics + 1):
         if k * f >= 0.5:
             break

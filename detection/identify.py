@@ -24,7 +24,7 @@ FORBIDDEN = 1e6
 class Tolerance:
     """How far a measured fingerprint may be from a node's applied light."""
 
-    frequency_rel: float = 0.08
+    frequency_rel: float = 0.05
     duty_abs: float = 0.15
     modulation_penalty: float = 0.5  # a PWM read as a sine (or back) costs, but is allowed
 
@@ -32,8 +32,18 @@ class Tolerance:
 DEFAULT_TOLERANCE = Tolerance()
 
 
-def pair_cost(fp: Fingerprint, node: NodeLight, tol: Tolerance | None = None) -> float:
-    """Cost of calling ``fp`` the node ``node``; ``FORBIDDEN`` outside tolerance."""
+def pair_cost(
+    fp: Fingerprint,
+    node: NodeLight,
+    tol: Tolerance | None = None,
+    duty_range: tuple[float, float] | None = None,
+) -> float:
+    """Cost of calling ``fp`` the node ``node``; ``FORBIDDEN`` outside tolerance.
+
+    ``duty_range``: the duties the stripes allow when the exposure blurred the
+    duty into a bound (see :func:`detection.fingerprint.read_stripes`); a node's
+    duty inside it costs nothing, outside it is measured from the range.
+    """
     tol = tol or DEFAULT_TOLERANCE
     df = abs(fp.frequency_hz - node.frequency_hz) / max(node.frequency_hz, 1e-9)
     if df > tol.frequency_rel:
@@ -42,7 +52,11 @@ def pair_cost(fp: Fingerprint, node: NodeLight, tol: Tolerance | None = None) ->
     if fp.modulation != node.modulation:
         cost += tol.modulation_penalty
     elif node.modulation == "pwm":
-        dd = abs(fp.duty_cycle - node.duty_cycle)
+        if duty_range is not None:
+            lo, hi = duty_range
+            dd = max(0.0, lo - node.duty_cycle, node.duty_cycle - hi)
+        else:
+            dd = abs(fp.duty_cycle - node.duty_cycle)
         if dd > tol.duty_abs:
             return FORBIDDEN
         cost += (dd / tol.duty_abs) ** 2
@@ -60,7 +74,7 @@ def identify(detections: list[Detection], nodes: list[NodeLight], tol: Tolerance
     cost = np.full((len(readable), len(nodes)), FORBIDDEN)
     for r, i in enumerate(readable):
         for j, node in enumerate(nodes):
-            cost[r, j] = pair_cost(detections[i].fingerprint, node, tol)
+            cost[r, j] = pair_cost(detections[i].fingerprint, node, tol, detections[i].extra.get("duty_range"))
     rows, cols = linear_sum_assignment(cost)
     for r, j in zip(rows, cols, strict=True):
         if cost[r, j] < FORBIDDEN:

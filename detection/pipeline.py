@@ -6,6 +6,7 @@ call; :meth:`FrameResult.to_dict` is the JSON contract of ``manage.py detect``.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -72,11 +73,14 @@ def process_frame(
     detections = det.detect(gray)
     cam = camera.resolved(w, h) if camera is not None else None
     if cam is not None and cam.row_time_us:
-        background = float(np.median(gray[::8, ::8]))
+        step = max(8, int(math.sqrt(h * w / 40_000)))  # some 40 000 samples at most
+        background = float(np.median(gray[::step, ::step]))
         for d in detections:
             reading = read_stripes(gray, d, cam, background)
             d.fingerprint = reading.fingerprint
             d.fingerprint_reason = reading.reason
+            if reading.duty_range is not None:
+                d.extra["duty_range"] = reading.duty_range
     pose = None
     if nodes:
         identify(detections, nodes, tolerance)

@@ -54,12 +54,22 @@ def make_detection(cx: float, cy: float, r: float, score: float, width: int, hei
     return Detection(float(cx), float(cy), float(r), float(score), box, extra=extra)
 
 
+# Above this many pixels a colour frame's green channel stands in for its luminance:
+# a full colour conversion of a 33 MP photograph costs more than all the detection
+# after it, and green (59 % of luminance, half of a Bayer sensor's pixels) is what a
+# white LED's stripes show best.
+GREEN_FOR_GRAY_PX = 8_000_000
+
+
 def to_gray(image: np.ndarray) -> np.ndarray:
-    """An 8-bit single-channel view of a BGR, BGRA or gray frame."""
+    """An 8-bit single-channel view of a BGR, BGRA or gray frame (the green channel
+    of a colour frame larger than ``GREEN_FOR_GRAY_PX``)."""
     if image.ndim == 2:
         gray = image
     elif image.shape[2] == 1:
         gray = image[:, :, 0]
+    elif image.shape[0] * image.shape[1] > GREEN_FOR_GRAY_PX and image.dtype == np.uint8:
+        gray = cv2.extractChannel(image, 1)
     elif image.shape[2] == 4:
         gray = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
     else:

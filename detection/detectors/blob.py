@@ -88,6 +88,21 @@ def background_map(gray: np.ndarray, block: int = 32) -> tuple[np.ndarray, float
     return cv2.resize(small, (w, h), interpolation=cv2.INTER_NEAREST), float(small.mean())
 
 
+def candidate_scale(w: int, h: int) -> int:
+    """Frame pixels per pixel of the image candidates are found on.
+
+    Full resolution for small frames; half from 0.3 MP (a node of radius ≥ 4 px
+    survives it, and thresholding and labelling cost a quarter); on larger frames
+    the factor that leaves about half a megapixel (8 for a 33 MP photograph, where
+    it also averages a node's stripes into one component). Rims and stripes are
+    always read at full resolution.
+    """
+    px = w * h
+    if px < 300_000:
+        return 1
+    return max(2, int(round(math.sqrt(px / 500_000))))
+
+
 def pixel_noise(gray: np.ndarray) -> float:
     """Pixel noise (DN) from neighbour differences, blind to smooth background changes."""
     rows = gray[::6].astype(np.int16)
@@ -113,14 +128,18 @@ def _det3(m: np.ndarray) -> np.ndarray:
 
 
 def _solve3_batch(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Solve many 3×3 systems ``m[k] @ x = v[k]`` by Cramer's rule (cheaper than LAPACK at this size)."""
-    det = _det3(m)
-    det = np.where(np.abs(det) < 1e-12, np.nan, det)
-    out = np.empty_like(v)
-    for j in range(3):
-        mj = m.copy()
-        mj[:, :, j] = v
-        out[:, j] = _det3(mj) / det
+    """Solve many 3×3 systems ``m[k] @ x = v[k]``; NaN rows where ``m[k]`` is singular.
+
+    One batched LAPACK call (a per-system loop, or Cramer's rule in NumPy, costs
+    several times more at this size); singular systems are swapped for the
+    identity first, since one of them would fail the whole batch.
+    """
+    singular = ~(np.abs(_det3(m)) >= 1e-12)
+    if singular.any():
+        m = m.copy()
+        m[singular] = np.eye(3)
+    out = np.linalg.solve(m, v[:, :, None])[:, :, 0]
+    out[singular] = np.nan
     return out
 
 
@@ -219,6 +238,9 @@ class BlobDetector:
     max_abs_rms: float = 0.75
     min_inliers: float = 0.75
     max_edge_sigma: float = 2.15
+    # A large node of a high-resolution photograph may be blurred over more pixels
+    # (a reflection stays far softer: its blur grows with its size too).
+    max_edge_sigma_rel: float = 0.03
     min_edge_sigma: float = 0.7  # sharper than the optics allow: texture or compression edges
     min_points: int = 8
     min_fill: float = 0.33  # share of the in-frame disk the candidate must cover
@@ -231,13 +253,11 @@ class BlobDetector:
         h, w = gray.shape
         rmin, rmax = default_radius_range(w, h)
         frame = _Frame(gray, w, h, rmin, rmax)
-        # Candidates are found at half resolution on all but small frames: a node of
-        # radius ≥ 4 px survives it, and thresholding and labelling cost a quarter.
-        scale = 2 if w * h >= 300_000 else 1
+        scale = candidate_scale(w, h)
         small = cv2.resize(gray, (w // scale, h // scale), interpolation=cv2.INTER_AREA) if scale > 1 else gray
         small_noise = pixel_noise(small)
-        frame.noise = small_noise * scale  # averaging 2×2 pixels halves the noise
-        bgmap, frame.background = background_map(small, 32 // scale)
+        frame.noise = small_noise * scale  # averaging k×k pixels divides the noise by k
+        bgmap, frame.background = background_map(small, max(2, 32 // scale))
         frame.bgmap, frame.scale = bgmap, scale
         excess = cv2.subtract(small, bgmap)
         peak = float(excess.max())
@@ -527,7 +547,7 @@ class BlobDetector:
             return "no fit"
         if not self._good(fit, frame):
             return "not a circle"
-        if c.sigma > self.max_edge_sigma:
+        if c.sigma > max(self.max_edge_sigma, self.max_edge_sigma_rel * fit.r):
             return "soft rim"  # a reflection or an out-of-focus glow
         if c.sigma < self.min_edge_sigma:
             return "rim too sharp"

@@ -1,7 +1,7 @@
 """Synthetic rolling-shutter frames of a VLP ceiling, with ground truth.
 
 :mod:`.physics` integrates waveforms over a row's exposure, :mod:`.frame` renders
-one frame, :mod:`.presets` draws scenes (``thesis``, ``hard``) and :mod:`.dataset`
+one frame, :mod:`.presets` draws scenes (``thesis``, ``hard``, ``phone``) and :mod:`.dataset`
 writes and reads datasets.
 """
 

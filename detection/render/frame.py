@@ -236,12 +236,14 @@ def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics) -> dict:
     in_frame = np.clip(right - left, 0.0, None)
     level = scale * src.brightness
     lit_rows = np.zeros(ys.shape, dtype=bool)
+    row_mod = np.zeros(ys.shape)
     if ys.size:
         row_mod = np.interp(ys, rows, mod)
         row_signal = row_mod * level
         lit_rows = (row_signal >= max(LIT_MIN_DN, LIT_FRACTION * min(level, 255.0))) & (
             row_signal >= optics.background_dn * 0.5 + LIT_MIN_DN
         )
+    contrast = _recorded_contrast(src.wave, row_mod * level, level, optics) if ys.size else 0.0
     in_area = float(in_frame.sum())
     lit_area = float(in_frame[lit_rows].sum())
     visible = lit_area / full_area if full_area > 0 else 0.0
@@ -257,7 +259,30 @@ def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics) -> dict:
             "duty_cycle": src.wave.duty if src.wave.kind == "pwm" else 0.5,
         },
         "saturated": bool(level > 255.0),
+        "on_level_dn": round(float(level), 1),  # its signal fully on, before clipping
+        # Peak-to-peak of its rows as recorded (exposure blur, blooming and 8-bit
+        # clipping applied), relative to its light's own swing clipped the same way.
+        "stripe_contrast": round(float(contrast), 4),
     }
+
+
+def _recorded_contrast(wave, row_signal: np.ndarray, level: float, optics: Optics) -> float:
+    """What the sensor keeps of a node's stripes: its row signal with the column
+    blooming of :func:`_sensor` and the full-scale clip, peak to peak, over the swing
+    of the light itself (instantaneous off to on) clipped alike."""
+    sig = np.asarray(row_signal, dtype=np.float32).reshape(-1, 1)
+    excess = np.maximum(sig - 255.0, 0.0)
+    if optics.bloom > 0 and float(excess.max()) > 0:
+        sig = sig + optics.bloom * cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5)
+    sig = np.clip(sig, 0.0, 255.0)
+    if wave.kind == "sin":
+        lo, hi = wave.offset - abs(wave.amplitude), wave.offset + abs(wave.amplitude)
+    elif wave.kind == "pwm":
+        lo, hi = 0.0, 1.0
+    else:
+        return 0.0
+    full = min(255.0, hi * level) - min(255.0, lo * level)
+    return float((sig.max() - sig.min()) / full) if full > 1e-6 else 0.0
 
 
 def _background(W: int, H: int, optics: Optics, rng: np.random.Generator) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Scene and camera samplers: ``thesis`` (the testbed of thesis Table 6.1) and ``hard``.
+"""Scene and camera samplers: ``thesis`` (the testbed of thesis Table 6.1), ``hard``
+and ``phone`` (a full-resolution 33 MP phone photograph of striped ceiling LEDs).
 
 Both draw every frame from a NumPy generator, so a dataset is a pure function of
 its seed. The physical figures (ceiling height, node size, row times, exposures)
@@ -18,7 +19,7 @@ from detection.lights import NodeLight
 from detection.render.frame import Exposure, Optics, Source
 from detection.render.physics import Waveform
 
-PRESETS = ("thesis", "hard")
+PRESETS = ("thesis", "hard", "phone")
 
 
 @dataclass
@@ -255,10 +256,77 @@ def _free_spot(rng, positions, spread, clearance) -> tuple[float, float] | None:
     return None
 
 
+# --- phone: a 33 MP photograph of ceiling LEDs blinking at 2–4 kHz ----------------
+
+PHONE_SIZE = (7008, 4672)
+PHONE_HFOV_DEG = 69.4  # a 26 mm-equivalent main camera
+PHONE_ROW_TIME_US = 20.0
+
+
+def _phone_frame(rng: np.random.Generator) -> FrameSpec:
+    """A hand-held phone under a low ceiling (1–2 m), short exposure, full resolution.
+
+    A phone's rolling shutter reads a row every ~20 µs, so LEDs at 2–4 kHz paint
+    stripes 12–25 rows apart across a node some 300 rows high: many periods.
+    """
+    W, H = PHONE_SIZE
+    focal = (W / 2) / math.tan(math.radians(PHONE_HFOV_DEG) / 2)
+    height_m = float(rng.uniform(1.0, 2.0))
+    radius_m = float(rng.uniform(0.03, 0.06))
+    k = focal / height_m
+    fw, fh = W / k, H / k
+    n = int(rng.integers(3, 7))
+    # Distinct frequencies 2–4 kHz, a geometric step apart.
+    freqs = list(2000.0 * (2.0 ** (1.0 / max(n - 1, 1))) ** np.arange(n))
+    rng.shuffle(freqs)
+    positions: list[tuple[float, float]] = []
+    for _ in range(500):
+        if len(positions) == n:
+            break
+        p = (float(rng.uniform(-0.4, 0.4)) * fw, float(rng.uniform(-0.4, 0.4)) * fh)
+        if all(math.hypot(p[0] - q[0], p[1] - q[1]) > 4.0 * radius_m for q in positions):
+            positions.append(p)
+    nodes, sources = [], []
+    for i, (f, (nx, ny)) in enumerate(zip(freqs, positions, strict=False)):
+        name = f"led-{i + 1}"
+        mod = "sin" if rng.uniform() < 0.2 else "pwm"
+        duty = 0.5 if mod == "sin" else float(rng.choice([0.3, 0.4, 0.5, 0.6, 0.7]))
+        nodes.append(NodeLight(name, nx, ny, mod, float(round(f)), duty))
+        wave = node_wave(mod, float(round(f)), duty, float(rng.uniform()), float(rng.uniform(0.85, 1.0)))
+        sources.append(Source("node", name, nx, ny, "disk", (radius_m, radius_m), wave, float(rng.uniform(0.9, 1.1))))
+    exposure_us = float(np.exp(rng.uniform(np.log(20.0), np.log(100.0))))
+    camera = Camera(
+        focal,
+        (W - 1) / 2 + float(rng.normal(0, 10)),
+        (H - 1) / 2 + float(rng.normal(0, 10)),
+        PHONE_ROW_TIME_US,
+        height_m,
+        exposure_us,
+    )
+    level = float(rng.uniform(150.0, 400.0))
+    optics = Optics(
+        psf_sigma_px=float(rng.uniform(1.0, 2.0)),
+        halo_fraction=float(rng.uniform(0.01, 0.05)),
+        halo_sigma_rel=float(rng.uniform(0.2, 0.5)),
+        bloom=0.2,
+        read_noise_dn=float(rng.uniform(1.5, 3.0)),
+        shot_noise_k=0.1,
+        background_dn=float(rng.uniform(5.0, 25.0)),
+        background_texture=0.15,
+        vignetting=0.3,
+        jpeg_quality=int(rng.integers(85, 96)),
+    )
+    pose = Pose(0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+    exposure = Exposure(W, H, camera, level, t0_s=float(rng.uniform(0, 1)))
+    return FrameSpec(sources, nodes, pose, exposure, optics, {"preset": "phone", "nodes": n})
+
+
 def sample_frame(preset: str, rng: np.random.Generator) -> FrameSpec:
     """One frame's scene, camera and optics drawn from ``preset``."""
     if preset == "thesis":
         return _thesis_frame(rng)
     if preset == "hard":
         return _hard_frame(rng)
+    if preset == "phone":
+        return _phone_frame(rng)
     raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
