@@ -52,6 +52,22 @@ print(Token.objects.get_or_create(user=user)[0].key)
     return out.stdout.strip().splitlines()[-1]
 
 
+STALL_PROBE = """
+import sys, time
+# Sleeps 1 ms at a time and records how late it wakes: time the machine (a shared VM)
+# gave no process at all, which no server code can avoid. Uses almost no CPU itself.
+end = time.monotonic() + float(sys.argv[1]); worst = 0.0; over = 0
+while time.monotonic() < end:
+    start = time.perf_counter(); time.sleep(0.001); late = (time.perf_counter() - start) * 1000 - 1
+    worst = max(worst, late); over += late > 20
+print(f"{worst:.1f} {over}")
+"""
+
+
+def start_stall_probe(seconds: float) -> subprocess.Popen:
+    return subprocess.Popen([PY, "-c", STALL_PROBE, str(seconds)], stdout=subprocess.PIPE, text=True)
+
+
 def percentiles(samples_ms: list[float]) -> dict[str, float]:
     qs = statistics.quantiles(samples_ms, n=100, method="inclusive")
     return {
@@ -89,7 +105,8 @@ def main() -> None:
         "VLP_DATA_DIR": data_dir,
         "LOG_LEVEL": "WARNING",
     }
-    env.pop("REDIS_URL", None)
+    # Production-like: Celery and the Channels layer on Redis (database 15, flushed after).
+    env.setdefault("REDIS_URL", "redis://127.0.0.1:6379/15")
     name = args.database_url.rsplit("/", 1)[1]
     admin_url = args.database_url.rsplit("/", 1)[0] + "/postgres"
     subprocess.run(["psql", admin_url, "-qc", f"DROP DATABASE IF EXISTS {name}"], check=True, stderr=subprocess.DEVNULL)
@@ -124,10 +141,13 @@ def main() -> None:
                 conn.close()
                 time.sleep(0.1)
         headers = {"Authorization": f"Token {token}", "Content-Type": "application/json"}
+        probe = start_stall_probe(5.0)
         nodes_path = "/api/v1/nodes/?page_size=200"
         for _ in range(20):
             timed(conn, "GET", nodes_path, headers)
         listing = [timed(conn, "GET", nodes_path, headers) for _ in range(args.requests)]
+        if os.environ.get("BENCH_DEBUG"):
+            print("slowest GETs (index, ms):", sorted(enumerate(listing), key=lambda p: -p[1])[:12], file=sys.stderr)
 
         dev_euis = [f"{i:016x}" for i in range(100)]
         posts = []
@@ -149,9 +169,16 @@ def main() -> None:
         server.terminate()
         server.wait(10)
         subprocess.run(["psql", admin_url, "-qc", f"DROP DATABASE IF EXISTS {name}"], check=False)
+        if env["REDIS_URL"].endswith("/15"):
+            subprocess.run(["redis-cli", "-n", "15", "flushdb"], check=False, stdout=subprocess.DEVNULL)
 
+    worst_stall, stalls = probe.communicate()[0].split()
     result = {
         "server": "uvicorn, 1 process, PostgreSQL",
+        "machine_stalls_during_first_5_s": {
+            "worst_late_wakeup_ms": float(worst_stall),
+            "wakeups_over_20_ms_late": int(stalls),
+        },
         "get_nodes_200": {**percentiles(listing), "target_p99_ms": 40},
         "post_configuration_100_nodes": {**percentiles(posts), "target_p99_ms": 150},
     }
