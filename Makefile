@@ -35,7 +35,7 @@ run: demo ## Run the whole platform (web, worker, listener, embedded brokers, vi
 	@echo "Serving the platform at http://$(HOST):$(PORT)  (API docs: /api/docs/, admin: /admin/)"
 	$(PY) manage.py run_platform --host $(HOST) --port $(PORT)
 
-test: test-python test-firmware ## Run every test (Python on $$DATABASE_URL or SQLite, then the firmware checks)
+test: lint test-python test-firmware ## Run every test: lint, Python (on $$DATABASE_URL or SQLite), then the firmware checks
 
 test-python: install-dev ## Run the Python test suite
 	$(PY) -m pytest
