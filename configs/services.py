@@ -14,6 +14,7 @@ from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 
+from django.core.exceptions import ValidationError
 from django.db import transaction
 from django.db.models import Exists, OuterRef, Q, Subquery
 from django.utils import timezone
@@ -25,12 +26,19 @@ from nodes.models import Node, Testbed
 from vlp_site.trace.services import emit
 
 
-class PlanningError(Exception):
-    """A configuration request that cannot be planned; ``errors`` maps fields to messages."""
+class PlanningError(ValidationError):
+    """A configuration request that cannot be planned; ``errors`` maps fields to messages.
+
+    A Django ``ValidationError``, so the API's error handler answers it as field-level
+    400s like every other service error.
+    """
 
     def __init__(self, errors: Mapping[str, list[str]]):
-        self.errors = {key: list(messages) for key, messages in errors.items()}
-        super().__init__("; ".join(f"{key}: {' '.join(msgs)}" for key, msgs in self.errors.items()))
+        super().__init__({key: list(messages) for key, messages in errors.items()})
+
+    @property
+    def errors(self) -> dict[str, list[str]]:
+        return self.message_dict
 
 
 @dataclass

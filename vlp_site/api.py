@@ -10,16 +10,14 @@ from rest_framework.views import exception_handler as drf_exception_handler
 
 
 def exception_handler(exc, context):
-    """DRF's handler, plus model validation errors and planning errors as field-level 400s.
+    """DRF's handler, plus Django's ``ValidationError`` as field-level 400s.
 
-    Services raise Django's ``ValidationError`` (or errors with an ``errors``
-    mapping) so they stay usable outside the API; here they become the same JSON
-    as serializer errors: ``{"field": ["message", …]}``.
+    Services raise Django's ``ValidationError`` (``configs``' ``PlanningError`` is
+    one) so they stay usable outside the API; here it becomes the same JSON as
+    serializer errors: ``{"field": ["message", …]}``.
     """
     if isinstance(exc, DjangoValidationError):
         exc = ValidationError(exc.message_dict if hasattr(exc, "error_dict") else {"non_field_errors": exc.messages})
-    elif hasattr(exc, "errors") and isinstance(exc.errors, dict) and not hasattr(exc, "status_code"):
-        exc = ValidationError(exc.errors)
     return drf_exception_handler(exc, context)
 
 

@@ -35,27 +35,6 @@ def broker(monkeypatch):
     return recording
 
 
-@pytest.fixture
-def scheduled(monkeypatch):
-    """Tasks the code schedules, as (pk, eta) instead of messages to a Celery broker."""
-    sent = []
-    monkeypatch.setattr(tasks, "_send", lambda task, pk, at, producer=None: sent.append((pk, at)))
-    return sent
-
-
-@pytest.fixture
-def configuration(testbed, users, nodes):
-    return create_configuration(
-        testbed=testbed,
-        user=users["operator"],
-        modulation="pwm",
-        nodes=nodes,
-        frequency_hz=200,
-        duty_cycle_pct=50,
-        step={"frequency_hz": 100},
-    )
-
-
 def row(configuration, position=0) -> NodeConfiguration:
     return configuration.node_configurations.get(position=position)
 

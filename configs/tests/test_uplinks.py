@@ -8,32 +8,12 @@ from chirpstack_api import integration
 from django.utils import timezone
 from google.protobuf import json_format
 
-from configs import codec, delivery, tasks, uplinks
+from configs import codec, delivery, uplinks
 from configs.choices import State
 from configs.models import NodeConfiguration
 from configs.services import create_configuration
 from nodes.uplinks import handle_message
 from vlp_site.trace.models import TraceEvent
-
-
-@pytest.fixture
-def scheduled(monkeypatch):
-    sent = []
-    monkeypatch.setattr(tasks, "_send", lambda task, pk, at, producer=None: sent.append((pk, at)))
-    return sent
-
-
-@pytest.fixture
-def configuration(testbed, users, nodes):
-    return create_configuration(
-        testbed=testbed,
-        user=users["operator"],
-        modulation="pwm",
-        nodes=nodes,
-        frequency_hz=200,
-        duty_cycle_pct=50,
-        step={"frequency_hz": 100},
-    )
 
 
 def published(configuration, position=0) -> NodeConfiguration:
