@@ -5,7 +5,9 @@
    arrives at a subscriber of the broker (real Celery worker, Redis, Mosquitto,
    PostgreSQL). The testbed is US915 DR13, whose gateway is free again after 63 ms,
    and POSTs are 100 ms apart, so pacing never delays one: this is the platform's own
-   latency.
+   latency. The client keeps its connection open, as the portal does; the POST's
+   own response time is printed beside it (the downlink may leave before the
+   response is written).
 2. A 1 000-node multi-node configuration: the POST's wall time (validated, saved,
    scheduled — 1 000 slots — and 1 000 tasks enqueued), and the planning service alone.
 3. Listener: 5 000 alive uplinks published to the broker as fast as possible; the
@@ -72,11 +74,12 @@ def post_to_downlink(platform: Platform) -> dict:
     subscriber.loop_start()
     time.sleep(0.3)
     nodes = platform.nodes["bench-fast"]
-    latencies = []
+    client = platform.client()
+    latencies, responses = [], []
     total = LATENCY_SAMPLES + WARM_UP
     for i in range(total):
         started = time.perf_counter()
-        status, body = platform.api(
+        status, body = client.request(
             "POST",
             "/api/v1/configurations/",
             {
@@ -87,18 +90,22 @@ def post_to_downlink(platform: Platform) -> dict:
                 "duty_cycle_pct": 50,
             },
         )
+        answered = time.perf_counter()
         assert status == 201, body
         downlink_id = body["node_configurations"][0]["downlink_id"]
         with arrived:
             arrived.wait_for(lambda d=downlink_id: d in arrivals, timeout=10)
         if i >= WARM_UP:
             latencies.append((arrivals[downlink_id] - started) * 1000)
+            responses.append((answered - started) * 1000)
         progress("POST → downlink", i + 1, total)
         time.sleep(max(0.0, 0.1 - (time.perf_counter() - started)))
+    client.close()
     subscriber.loop_stop()
     subscriber.disconnect()
     return {
         "samples": len(latencies),
+        "response_p50_ms": round(statistics.median(responses), 2),
         "p50_ms": round(statistics.median(latencies), 2),
         "p90_ms": round(percentile(latencies, 0.90), 2),
         "p99_ms": round(percentile(latencies, 0.99), 2),

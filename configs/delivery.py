@@ -62,7 +62,11 @@ class Attempt:
 
 
 def _load(pk: int) -> NodeConfiguration | None:
-    return NodeConfiguration.objects.select_related("node__testbed", "configuration").filter(pk=pk).first()
+    # The row with what its downlink needs (node, testbed); no ordering, so no sort.
+    try:
+        return NodeConfiguration.objects.select_related("node__testbed").get(pk=pk)
+    except NodeConfiguration.DoesNotExist:
+        return None
 
 
 def _data(row: NodeConfiguration, state: str, **extra) -> dict:

@@ -140,6 +140,23 @@ class Mosquitto:
         return f"mqtt://127.0.0.1:{self.port}"
 
 
+class ApiClient:
+    """JSON requests with a token over one HTTP/1.1 connection."""
+
+    def __init__(self, host: str, port: int, token: str, timeout: float):
+        self.connection = http.client.HTTPConnection(host, port, timeout=timeout)
+        self.headers = {"Authorization": f"Token {token}", "Content-Type": "application/json"}
+
+    def request(self, method: str, path: str, body=None):
+        self.connection.request(method, path, body=json.dumps(body) if body is not None else None, headers=self.headers)
+        response = self.connection.getresponse()
+        payload = response.read()
+        return response.status, (json.loads(payload) if payload else None)
+
+    def close(self):
+        self.connection.close()
+
+
 class Platform:
     def __init__(
         self,
@@ -256,13 +273,16 @@ class Platform:
     # --- talking to it
 
     def api(self, method: str, path: str, body=None, *, token: str | None = None, timeout: float = 30):
-        connection = http.client.HTTPConnection("127.0.0.1", self.web_port, timeout=timeout)
-        headers = {"Authorization": f"Token {token or self.token}", "Content-Type": "application/json"}
-        connection.request(method, path, body=json.dumps(body) if body is not None else None, headers=headers)
-        response = connection.getresponse()
-        payload = response.read()
-        connection.close()
-        return response.status, (json.loads(payload) if payload else None)
+        """One request on a connection of its own: ``(status, parsed JSON body)``."""
+        client = self.client(token=token, timeout=timeout)
+        try:
+            return client.request(method, path, body)
+        finally:
+            client.close()
+
+    def client(self, *, token: str | None = None, timeout: float = 30) -> ApiClient:
+        """A keep-alive API client, as a portal or a script would hold one."""
+        return ApiClient("127.0.0.1", self.web_port, token or self.token, timeout)
 
     def listener_connected(self) -> bool:
         return self.listener_state() == "connected"

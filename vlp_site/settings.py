@@ -147,6 +147,10 @@ CACHES["shared"] = (
 # starts an embedded Redis and hands REDIS_URL to every process it starts.
 CELERY_BROKER_URL = REDIS_URL or "memory://"
 CELERY_RESULT_BACKEND = REDIS_URL or None
+# One backend object for the process: Celery otherwise builds one per thread — an
+# entry-point scan of every installed package — and Django's ASGI handler runs each
+# request in a new thread, so every request that enqueued a task paid for it (~5 ms).
+CELERY_RESULT_BACKEND_THREAD_SAFE = True
 CELERY_TASK_IGNORE_RESULT = True
 CELERY_TASK_ACKS_LATE = True  # tasks are idempotent: a task lost with its worker runs again
 CELERY_TASK_REJECT_ON_WORKER_LOST = True

@@ -158,6 +158,26 @@ def test_creating_a_configuration_enqueues_one_task_per_node_at_its_slot_after_c
     assert scheduled == expected
 
 
+def test_the_delivery_tasks_leave_before_the_trace_events_are_pushed(
+    testbed, users, nodes, monkeypatch, django_capture_on_commit_callbacks
+):
+    # The downlinks must not wait for the browsers: commit hooks run in order.
+    happened = []
+    monkeypatch.setattr(tasks, "_send", lambda task, pk, at, producer=None: happened.append("task"))
+    monkeypatch.setattr("vlp_site.trace.services._push", lambda testbed_id, payload: happened.append(payload["kind"]))
+    with django_capture_on_commit_callbacks(execute=True):
+        create_configuration(
+            testbed=testbed,
+            user=users["operator"],
+            modulation="pwm",
+            nodes=nodes,
+            frequency_hz=500,
+            duty_cycle_pct=50,
+            step={"frequency_hz": 10},
+        )
+    assert happened == ["task", "task", "task", "configuration.created", "configuration.scheduled"]
+
+
 def test_a_configuration_that_fails_planning_enqueues_nothing(
     testbed, users, nodes, scheduled, django_capture_on_commit_callbacks
 ):

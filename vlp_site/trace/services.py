@@ -5,12 +5,12 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
 from django.db import transaction
 
 from vlp_site.trace.choices import Level
 from vlp_site.trace.models import TraceEvent
+from vlp_site.trace.push import group_send
 
 logger = logging.getLogger("vlp.trace")
 
@@ -71,6 +71,6 @@ def _push(testbed_id: int, payload: dict[str, Any]) -> None:
     if layer is None:
         return
     try:
-        async_to_sync(layer.group_send)(group_name(testbed_id), {"type": "trace.event", "event": payload})
+        group_send(layer, group_name(testbed_id), {"type": "trace.event", "event": payload})
     except Exception:  # a dead channel layer must not undo the change the event reports
         logger.exception("could not push trace event %s to the live trace", payload["id"])

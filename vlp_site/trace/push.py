@@ -1,0 +1,51 @@
+"""group_send() for synchronous code: how trace events reach the channel layer.
+
+``async_to_sync(layer.group_send)`` called from a thread with no event loop of its
+own (a Celery worker, the MQTT listener, a management command) starts a new event
+loop each time — and channels_redis keeps its connections per loop, so every event
+opened a new Redis connection: about 2.5 ms an event, on the delivery path.
+
+A networked layer is therefore driven from one long-lived loop per process, in a
+daemon thread, so its connection pool lives as long as the process. The caller
+still waits for the send to finish: events keep the order they were emitted in,
+and a caller that has pushed knows the event is out.
+
+The in-memory layer is the exception: its queues belong to the loop of the ASGI
+server that holds the consumers, which ``async_to_sync`` hops to.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import threading
+from typing import Any
+
+from asgiref.sync import async_to_sync
+from channels.layers import InMemoryChannelLayer
+
+SEND_TIMEOUT_S = 5.0
+
+_lock = threading.Lock()
+_loop: asyncio.AbstractEventLoop | None = None
+_loop_pid: int | None = None
+
+
+def group_send(layer, group: str, message: dict[str, Any]) -> None:
+    """Send ``message`` to ``group`` on ``layer`` and wait until it is sent."""
+    if isinstance(layer, InMemoryChannelLayer):
+        async_to_sync(layer.group_send)(group, message)
+        return
+    future = asyncio.run_coroutine_threadsafe(layer.group_send(group, message), _push_loop())
+    future.result(SEND_TIMEOUT_S)
+
+
+def _push_loop() -> asyncio.AbstractEventLoop:
+    """This process's push loop; a forked child (Celery's prefork pool) starts its own."""
+    global _loop, _loop_pid
+    with _lock:
+        if _loop is None or _loop_pid != os.getpid():
+            loop = asyncio.new_event_loop()
+            threading.Thread(target=loop.run_forever, name="trace-push", daemon=True).start()
+            _loop, _loop_pid = loop, os.getpid()
+        return _loop
