@@ -14,11 +14,12 @@
    rate at which the listener applies them to PostgreSQL (until the last is visible).
 
 Needs PostgreSQL, Redis and the mosquitto binary (see ``simulator/harness.py``).
-Run: ``.venv/bin/python bench/delivery_bench.py`` (or ``make bench``).
+Run: ``.venv/bin/python bench/delivery_bench.py [--parts post,big,listener]`` (or ``make bench``).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import statistics
 import struct
@@ -211,7 +212,16 @@ def listener_throughput(platform: Platform) -> dict:
     }
 
 
+PARTS = {"post": "post_to_downlink", "big": "configuration_1000_nodes", "listener": "listener"}
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n", 1)[0])
+    parser.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {', '.join(PARTS)}")
+    parts = parser.parse_args().parts.split(",")
+    unknown = set(parts) - set(PARTS)
+    if unknown:
+        parser.error(f"unknown parts: {', '.join(sorted(unknown))}")
     missing = missing_services()
     if missing:
         print(json.dumps({"error": "services missing", "missing": missing}))
@@ -224,11 +234,8 @@ def main() -> None:
         ],
     ).start()
     try:
-        results = {
-            "post_to_downlink": post_to_downlink(platform),
-            "configuration_1000_nodes": big_configuration(platform),
-            "listener": listener_throughput(platform),
-        }
+        runs = {"post": post_to_downlink, "big": big_configuration, "listener": listener_throughput}
+        results = {PARTS[part]: runs[part](platform) for part in parts}
     finally:
         platform.stop()
     print(json.dumps(results, indent=2))

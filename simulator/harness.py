@@ -29,6 +29,8 @@ import time
 import urllib.parse
 from pathlib import Path
 
+import redis
+
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
@@ -264,6 +266,7 @@ class Platform:
         except Exception:
             pass
         self._drop_database()
+        self._forget_redis_keys()
         shutil.rmtree(self.tmp, ignore_errors=True)
 
     def log(self, name: str) -> str:
@@ -363,6 +366,16 @@ class Platform:
 
         with psycopg.connect(admin_database_url(), autocommit=True) as connection:
             connection.execute(f'CREATE DATABASE "{self.database}"')
+
+    def _forget_redis_keys(self):
+        """Drop this run's Celery queue, so the shared Redis database does not fill up run after run."""
+        queue = f"vlp-it-{self.run_id}"
+        try:
+            client = redis.Redis.from_url(redis_url(), socket_timeout=2)
+            client.delete(queue, f"_kombu.binding.{queue}")
+            client.close()
+        except redis.RedisError:
+            pass
 
     def _drop_database(self):
         import psycopg

@@ -112,6 +112,9 @@ if DATABASE_URL:
         # Send parameters apart from the SQL: no client-side quoting of every
         # value, which dominates bulk inserts of node configurations.
         options["server_side_binding"] = True
+        # Our pool is in-process (no PgBouncer in between), so prepared statements are
+        # safe: a statement run twice on a connection is planned once, not every time.
+        options.setdefault("prepare_threshold", env_int("DB_PREPARE_THRESHOLD", 2, minimum=0))
         if DB_POOL_SIZE:
             options["pool"] = {"min_size": 1, "max_size": DB_POOL_SIZE, "timeout": 10}
 else:
@@ -152,8 +155,12 @@ CELERY_RESULT_BACKEND = REDIS_URL or None
 # request in a new thread, so every request that enqueued a task paid for it (~5 ms).
 CELERY_RESULT_BACKEND_THREAD_SAFE = True
 CELERY_TASK_IGNORE_RESULT = True
-CELERY_TASK_ACKS_LATE = True  # tasks are idempotent: a task lost with its worker runs again
-CELERY_TASK_REJECT_ON_WORKER_LOST = True
+# Early acks. A task lost with its worker leaves its row queued, and the listener's sweep
+# (DELIVERY_SWEEP_GRACE_S) enqueues it again. Late acks, sent from the thread pool, were
+# sometimes never recorded under load; once a worker holds as many unacknowledged
+# messages as its prefetch count, it stops consuming for good (seen in the broker-fault
+# test: 5 unacked, 160 waiting, the worker idle).
+CELERY_TASK_ACKS_LATE = False
 CELERY_WORKER_PREFETCH_MULTIPLIER = 1
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 CELERY_TASK_DEFAULT_QUEUE = env_str("CELERY_QUEUE", "vlp")
