@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from detection.camera import Camera
@@ -69,19 +70,21 @@ def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_sha
     if r1 - r0 < 1:
         return np.empty(0)
     rows = np.arange(r0, r1)
-    half = width_share * np.sqrt(np.clip(radius * radius - (rows - cy) ** 2, 0.0, None))
-    left = np.clip(np.floor(cx - half).astype(int), 0, w)
-    right = np.clip(np.ceil(cx + half).astype(int) + 1, 0, w)
+    half = width_share * np.sqrt(np.maximum(radius * radius - (rows - cy) ** 2, 0.0))
+    left = np.minimum(np.maximum(np.floor(cx - half), 0), w).astype(np.intp)
+    right = np.minimum(np.maximum(np.ceil(cx + half) + 1, 0), w).astype(np.intp)
     ok = right - left >= 2
-    if not ok.any():
-        return np.empty(0)
-    rows, left, right = rows[ok], left[ok], right[ok]
-    # Row sums through a cumulative sum over the node's own columns only.
-    c0, c1 = int(left.min()), int(right.max())
-    csum = np.zeros((r1 - r0, c1 - c0 + 1), dtype=np.float64)
-    np.cumsum(gray[r0:r1, c0:c1], axis=1, dtype=np.float64, out=csum[:, 1:])
-    idx = rows - r0
-    return (csum[idx, right - c0] - csum[idx, left - c0]) / (right - left)
+    if not ok.all():
+        if not ok.any():
+            return np.empty(0)
+        rows, left, right = rows[ok], left[ok], right[ok]
+    # Row sums from an integral image of the node's own columns only (OpenCV, exact
+    # in integers); row i's sum over [l, r) is ii[i+1, r] - ii[i+1, l] - ii[i, r] + ii[i, l].
+    c0 = int(left.min())
+    ii = cv2.integral(gray[r0:r1, c0 : int(right.max())])
+    i, lc, rc = rows - r0, left - c0, right - c0
+    sums = ii[i + 1, rc] - ii[i + 1, lc] - ii[i, rc] + ii[i, lc]
+    return sums / (right - left)
 
 
 def _spectrum(y: np.ndarray, oversample: int = 8) -> tuple[np.ndarray, np.ndarray]:
@@ -113,7 +116,7 @@ def read_stripes(
     # towards the rim) before the search.
     y = prof - _baseline(n) @ (_baseline(n).T @ prof)
     freqs, power = _spectrum(y)
-    usable = np.nonzero((freqs >= 1.0 / n) & (freqs <= 0.45))[0]
+    (usable,) = ((freqs >= 1.0 / n) & (freqs <= 0.45)).nonzero()
     if usable.size < 3:
         return StripeReading(None, "too_few_periods")
     # Harmonic sum on the FFT grid: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k.
@@ -122,16 +125,16 @@ def read_stripes(
         idx = k * usable
         ok = idx < power.size
         harmonic[ok] += weight * power[idx[ok]]
-    i = int(usable[int(np.argmax(harmonic))])
+    i = int(usable[int(harmonic.argmax())])
     f = float(freqs[i])
     if 0 < i < power.size - 1:
         a, b, c = power[i - 1], power[i], power[i + 1]
         denom = a - 2 * b + c
         if denom < 0:
-            f += float(np.clip(0.5 * (a - c) / denom, -1.0, 1.0)) * float(freqs[1])
+            f += min(1.0, max(-1.0, float(0.5 * (a - c) / denom))) * float(freqs[1])
     if f * n < 0.8 * MIN_PERIODS:
         return StripeReading(None, "too_few_periods", f * n, depth)
-    f, explained = _refine(y, f)
+    f, explained, explained_at_half = _refine(y, f)
     periods = f * n
     total = float(np.dot(y, y))  # y has no mean left
     r2 = float(explained / total) if total > 0 else 0.0
@@ -142,15 +145,15 @@ def read_stripes(
     # A pulse train seen over too few periods can pass its second harmonic off as
     # its frequency: when half the frequency explains the profile clearly better,
     # the true period is too long for this node.
-    if periods < 2 * MIN_PERIODS + 2 and _harmonic_r2(y, 0.5 * f) > r2 + SUBHARMONIC_GAIN:
+    if periods < 2 * MIN_PERIODS + 2 and explained_at_half / total > r2 + SUBHARMONIC_GAIN:
         return StripeReading(None, "too_few_periods", 0.5 * periods, depth, r2)
     period_rows = 1.0 / f
     whole = int(math.floor(periods)) * period_rows
     span = prof[: max(2, int(round(whole)))]
     mid = 0.5 * (lo + hi)
-    duty = float(np.mean(span > mid))
+    duty = float((span > mid).mean())
     z = (prof - lo) / max(hi - lo, 1e-6)
-    squareness = float(np.mean((z < 0.2) | (z > 0.8)))
+    squareness = float(((z < 0.2) | (z > 0.8)).mean())
     # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
     # cannot pass for one however blurred; near 50 % only its flat tops tell.
     modulation = "pwm" if abs(duty - 0.5) > 0.12 or squareness >= PWM_SQUARENESS else "sin"
@@ -222,46 +225,47 @@ def _baseline(n: int) -> np.ndarray:
     return q
 
 
-def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 9, rounds: int = 2) -> tuple[float, float]:
-    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``, and
-    the variance it explains (over a quadratic baseline).
+def _explained(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
+    """Variance of ``y`` that a quadratic baseline plus a 3-harmonic series explains,
+    for each frequency of ``freqs`` (cycles per row): batched normal equations, one
+    solve for all (harmonics at or above the Nyquist limit are left out)."""
+    n = y.size
+    # Design matrices as rows (freqs × 9 × n): baseline, then cos and sin of the
+    # three harmonics, the upper two by the angle-sum identities (cheaper than trig).
+    a = np.empty((freqs.size, 9, n))
+    a[:, :3] = _baseline(n).T
+    phase = (2 * np.pi) * freqs[:, None] * np.arange(n, dtype=np.float64)
+    c1, s1 = np.cos(phase), np.sin(phase)
+    a[:, 3], a[:, 6] = c1, s1
+    a[:, 4], a[:, 7] = c1 * c1 - s1 * s1, 2.0 * c1 * s1
+    a[:, 5], a[:, 8] = a[:, 4] * c1 - a[:, 7] * s1, a[:, 7] * c1 + a[:, 4] * s1
+    for k, (cos_row, sin_row) in ((2, (4, 7)), (3, (5, 8))):
+        aliased = k * freqs >= 0.5
+        if aliased.any():
+            a[aliased, cos_row] = a[aliased, sin_row] = 0.0
+    aty = a @ y
+    coef = np.linalg.solve(a @ a.transpose(0, 2, 1) + 1e-9 * np.eye(9), aty[:, :, None])[:, :, 0]
+    return (coef * aty).sum(axis=1)
+
+
+def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 5) -> tuple[float, float, float]:
+    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``, the
+    variance it explains (over a quadratic baseline), and the most that half of it
+    explains (searched the same way, for the subharmonic check).
 
     The periodogram peak is biased when only two or three periods are in view;
-    a least-squares fit is not. All candidate frequencies are fitted at once
-    (batched normal equations).
+    a least-squares fit is not. Every frequency of both grids is fitted at once,
+    and a parabola through the best of them and its neighbours places the maximum
+    between grid points.
     """
-    n = y.size
-    t = np.arange(n, dtype=np.float64)
-    k = np.array([1.0, 2.0, 3.0])
-    a = np.empty((steps, n, 9))
-    a[:, :, :3] = _baseline(n)
-    eye = 1e-9 * np.eye(9)
-    for _ in range(rounds):
-        grid = f * (1.0 + np.linspace(-span, span, steps))
-        phase = (2 * np.pi) * (grid[:, None] * k)[:, None, :] * t[None, :, None]  # steps × n × 3
-        keep = (grid[:, None] * k < 0.5)[:, None, :]
-        a[:, :, 3:6] = np.cos(phase) * keep
-        a[:, :, 6:] = np.sin(phase) * keep
-        at = a.transpose(0, 2, 1)
-        aty = at @ y
-        coef = np.linalg.solve(at @ a + eye, aty[:, :, None])[:, :, 0]
-        explained = np.sum(coef * aty, axis=1)
-        best = int(np.argmax(explained))
-        f, most = float(grid[best]), float(explained[best])
-        span /= steps / 2.0
-    return f, most
-
-
-def _harmonic_r2(y: np.ndarray, f: float, harmonics: int = 3) -> float:
-    """Share of the detrended profile's variance a 3-harmonic series at ``f`` explains."""
-    t = np.arange(y.size, dtype=np.float64)
-    cols = list(_baseline(y.size).T)
-    for k in range(1, harmonics + 1):
-        if k * f >= 0.5:
-            break
-        cols += [np.cos(2 * np.pi * k * f * t), np.sin(2 * np.pi * k * f * t)]
-    a = np.column_stack(cols)
-    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
-    resid = y - a @ coef
-    total = float(np.sum((y - y.mean()) ** 2))
-    return 0.0 if total <= 0 else float(1.0 - np.sum(resid**2) / total)
+    grid = f * (1.0 + np.linspace(-span, span, steps))
+    explained = _explained(y, np.concatenate([grid, 0.5 * grid]))
+    explained, half = explained[:steps], float(explained[steps:].max())
+    best = int(explained.argmax())
+    if 0 < best < steps - 1:
+        lo, mid, hi = explained[best - 1 : best + 2]
+        curve = lo - 2 * mid + hi
+        if curve < 0:
+            shift = 0.5 * (lo - hi) / curve
+            return float(grid[best] + shift * (grid[1] - grid[0])), float(mid - 0.25 * (lo - hi) * shift), half
+    return float(grid[best]), float(explained[best]), half

@@ -14,7 +14,7 @@ import numpy as np
 
 from detection.camera import Camera
 from detection.detectors import Detector, get_detector
-from detection.detectors.base import Detection, to_gray
+from detection.detectors.base import Detection, LazyGray, without_ipp
 from detection.fingerprint import read_stripes
 from detection.identify import Tolerance, identify
 from detection.lights import NodeLight
@@ -68,19 +68,22 @@ def process_frame(
     """
     det = detector_named(detector) if detector is None or isinstance(detector, str) else detector
     start = time.perf_counter()
-    gray = to_gray(image)
+    # Detectors and the fingerprints read gray levels where they need them only.
+    gray = LazyGray(image)
     h, w = gray.shape
     detections = det.detect(gray)
     cam = camera.resolved(w, h) if camera is not None else None
-    if cam is not None and cam.row_time_us:
+    if cam is not None and cam.row_time_us and detections:
         step = max(8, int(math.sqrt(h * w / 40_000)))  # some 40 000 samples at most
-        background = float(np.median(gray[::step, ::step]))
-        for d in detections:
-            reading = read_stripes(gray, d, cam, background)
-            d.fingerprint = reading.fingerprint
-            d.fingerprint_reason = reading.reason
-            if reading.duty_range is not None:
-                d.extra["duty_range"] = reading.duty_range
+        sample = gray.sparse(step).ravel()
+        background = float(np.partition(sample, sample.size // 2)[sample.size // 2])
+        with without_ipp():  # small regions: IPP's dispatch would cost more than the work
+            for d in detections:
+                reading = read_stripes(gray, d, cam, background)
+                d.fingerprint = reading.fingerprint
+                d.fingerprint_reason = reading.reason
+                if reading.duty_range is not None:
+                    d.extra["duty_range"] = reading.duty_range
     pose = None
     if nodes:
         identify(detections, nodes, tolerance)

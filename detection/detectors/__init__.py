@@ -1,4 +1,5 @@
-"""Detector registry: a name → a factory of objects with ``detect(image) -> list[Detection]``.
+"""Detector registry: a name → a factory of objects with ``detect(image) -> list[Detection]``
+(``image`` a decoded frame or a :class:`~detection.detectors.base.LazyGray` of one).
 
 ``blob`` (the default) is ours; ``cht`` is the thesis's pipeline, kept as the
 reference to measure against.
@@ -11,7 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-from detection.detectors.base import Detection
+from detection.detectors.base import Detection, LazyGray
 from detection.detectors.blob import BlobDetector
 from detection.detectors.cht import CHTDetector
 
@@ -21,7 +22,7 @@ DEFAULT_DETECTOR = "blob"
 class Detector(Protocol):
     name: str
 
-    def detect(self, image: np.ndarray) -> list[Detection]: ...
+    def detect(self, image: np.ndarray | LazyGray) -> list[Detection]: ...
 
 
 _REGISTRY: dict[str, Callable[[], Detector]] = {}

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import cv2
@@ -61,9 +63,11 @@ def make_detection(cx: float, cy: float, r: float, score: float, width: int, hei
 GREEN_FOR_GRAY_PX = 8_000_000
 
 
-def to_gray(image: np.ndarray) -> np.ndarray:
+def to_gray(image: np.ndarray | LazyGray) -> np.ndarray:
     """An 8-bit single-channel view of a BGR, BGRA or gray frame (the green channel
-    of a colour frame larger than ``GREEN_FOR_GRAY_PX``)."""
+    of a colour frame larger than ``GREEN_FOR_GRAY_PX``), or all of a :class:`LazyGray`."""
+    if isinstance(image, LazyGray):
+        return np.ascontiguousarray(image[:, :])
     if image.ndim == 2:
         gray = image
     elif image.shape[2] == 1:
@@ -77,6 +81,76 @@ def to_gray(image: np.ndarray) -> np.ndarray:
     if gray.dtype != np.uint8:
         gray = cv2.convertScaleAbs(gray, alpha=255.0 / max(1.0, float(gray.max())))
     return np.ascontiguousarray(gray)
+
+
+class LazyGray:
+    """A frame's gray levels (as :func:`to_gray` gives them), converted only where
+    they are read: ``lazy[y0:y1, x0:x1]`` is the gray of that region.
+
+    A detector reads full-resolution levels only inside a few small regions, and
+    converting a whole colour frame costs more than all its work there. A gray
+    frame, or one that is not 8-bit (whose scaling depends on the whole frame), is
+    converted once, up front.
+    """
+
+    def __init__(self, image: np.ndarray):
+        self.image = image
+        self.shape = image.shape[:2]
+        colour = image.ndim == 3 and image.shape[2] >= 3 and image.dtype == np.uint8
+        self._full = None if colour else to_gray(image)
+        self._green = colour and self.shape[0] * self.shape[1] > GREEN_FOR_GRAY_PX
+        self._sampled: np.ndarray | None = None
+
+    def __getitem__(self, key: tuple[slice, slice]) -> np.ndarray:
+        if self._full is not None:
+            return self._full[key]
+        region = self.image[key]
+        if self._green:
+            return np.ascontiguousarray(region[:, :, 1])
+        if region.strides[1] != region.itemsize * region.shape[2]:
+            region = np.ascontiguousarray(region)  # OpenCV needs each row's pixels side by side
+        return cv2.cvtColor(region, cv2.COLOR_BGRA2GRAY if region.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
+
+    def sparse(self, step: int) -> np.ndarray:
+        """Levels of every ``step``-th pixel each way, for statistics of the whole frame
+        (a colour frame's green channel: a few per cent off its gray). Taken from the
+        :meth:`sampled` image once it exists, which is small and already in cache."""
+        if self._full is not None:
+            return self._full[::step, ::step]
+        if self._sampled is not None and step % 2 == 0:
+            return self._sampled[:: step // 2, :: step // 2]
+        return self.image[::step, ::step, 1]
+
+    def sampled(self) -> tuple[np.ndarray, int]:
+        """A cheap gray image to shrink the frame from, and the frame pixels per its pixel.
+
+        A colour frame gives one pixel of each 2×2 block and its green channel only
+        (59 % of the luminance; a tinted white differs from gray by a few per cent):
+        a twelfth of the data a full conversion reads, for a candidate map that is
+        shrunk further anyway.
+        """
+        if self._full is not None:
+            return self._full, 1
+        if self._sampled is None:
+            self._sampled = np.ascontiguousarray(self.image[::2, ::2, 1])
+        return self._sampled, 2
+
+
+@contextmanager
+def without_ipp() -> Iterator[None]:
+    """OpenCV with Intel IPP switched off for the calling thread, restored after.
+
+    IPP pays off on large images, but its dispatch costs some 10 µs a call to the
+    element-wise and morphology functions, far more than their work on the small
+    images and regions a detector handles after its one full-frame pass. OpenCV
+    keeps the setting per thread, so other callers are not affected.
+    """
+    was = cv2.ipp.useIPP()
+    cv2.ipp.setUseIPP(False)
+    try:
+        yield
+    finally:
+        cv2.ipp.setUseIPP(was)
 
 
 def default_radius_range(width: int, height: int) -> tuple[float, float]:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from detection.detectors.base import Detection, default_radius_range, make_detection, to_gray
+from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, to_gray
 
 
 @dataclass
@@ -29,7 +29,7 @@ class CHTDetector:
     accumulator: float = 12.0  # param2: votes a centre needs
     min_dist_rel: float = 2.0  # minimum centre distance, relative to the smallest radius
 
-    def detect(self, image: np.ndarray) -> list[Detection]:
+    def detect(self, image: np.ndarray | LazyGray) -> list[Detection]:
         gray = to_gray(image)
         h, w = gray.shape
         blurred = cv2.blur(gray, (self.blur_ksize, self.blur_ksize))

@@ -3,7 +3,7 @@ import pytest
 
 from detection.camera import Pose
 from detection.detectors import available, get_detector
-from detection.detectors.blob import fit_circle, fit_circles
+from detection.detectors.circles import _solve_symmetric3, fit_circle, fit_circles
 from detection.lights import NodeLight
 from detection.render.frame import Optics
 from detection.tests import frames
@@ -130,3 +130,41 @@ def test_batched_circle_fits_match_one_by_one_fits():
     for k in range(3):
         one = fit_circle(xs[k], ys[k])
         assert np.allclose([batch[k].cx, batch[k].cy, batch[k].r], [one.cx, one.cy, one.r])
+
+
+def test_the_circle_fit_sorts_points_given_out_of_group_order():
+    rng = np.random.default_rng(2)
+    t = rng.uniform(0, 2 * np.pi, 120)
+    group = np.arange(120) % 2  # two circles, their points interleaved
+    xs = np.where(group == 0, 30, 90) + 12 * np.cos(t)
+    ys = 40 + 12 * np.sin(t)
+    fits = fit_circles(xs, ys, group, 2)
+    assert [round(f.cx) for f in fits] == [30, 90]
+    assert all(abs(f.r - 12) < 1e-6 for f in fits)
+
+
+def test_the_symmetric_solver_agrees_with_lapack_and_flags_singular_systems():
+    rng = np.random.default_rng(3)
+    m = rng.normal(size=(5, 3, 3))
+    m = m @ m.transpose(0, 2, 1)
+    m[4] = 0.0  # singular
+    v = rng.normal(size=(5, 3))
+    a, b, c, d, e, f = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2], m[:, 1, 1], m[:, 1, 2], m[:, 2, 2]
+    x, y, z, regular = _solve_symmetric3(a, b, c, d, e, f, v[:, 0], v[:, 1], v[:, 2])
+    assert regular.tolist() == [True, True, True, True, False]
+    expected = np.linalg.solve(m[:4], v[:4, :, None])[:, :, 0]
+    assert np.allclose(np.stack([x, y, z], axis=1)[:4], expected)
+
+
+def test_blob_reads_the_rim_blur_where_rows_cross_the_rim_squarely():
+    # A small node: rows near its top and bottom cross the rim at a slant, which
+    # stretches the blur they see. Smoothed by the detector's σ 0.9 px kernel, the
+    # 1.2 px optics give a 1.5 px rim.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 1000.0, 0.5)
+    optics = Optics(psf_sigma_px=1.2, halo_fraction=0.01, jpeg_quality=None, background_dn=10.0, read_noise_dn=2.0)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.02)], level=150.0, optics=optics, cam=frames.camera(exposure_us=3000.0)
+    )
+    (det,) = get_detector("blob").detect(image)
+    assert obj["radius"] == pytest.approx(10.0, abs=0.5)
+    assert abs(det.extra["edge_sigma"] - 1.5) < 0.3

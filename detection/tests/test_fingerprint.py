@@ -1,7 +1,8 @@
+import numpy as np
 import pytest
 
 from detection.detectors import get_detector
-from detection.fingerprint import read_stripes
+from detection.fingerprint import _baseline, _explained, read_stripes
 from detection.lights import NodeLight
 from detection.tests import frames
 
@@ -59,3 +60,15 @@ def test_without_a_row_time_there_is_no_fingerprint():
     (det,) = get_detector("blob").detect(image)
     r = read_stripes(image[:, :, 1], det, frames.camera(row_time_us=None))
     assert r.fingerprint is None and r.reason == "no_row_time"
+
+
+def test_the_batched_harmonic_fit_explains_what_least_squares_does():
+    rng = np.random.default_rng(4)
+    n, f = 70, 0.061
+    t = np.arange(n)
+    y = np.where((t * f) % 1.0 < 0.3, 40.0, 0.0) + rng.normal(0, 2, n)
+    y = y - _baseline(n) @ (_baseline(n).T @ y)
+    cols = [*_baseline(n).T] + [g(2 * np.pi * k * f * t) for k in (1, 2, 3) for g in (np.cos, np.sin)]
+    a = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    assert _explained(y, np.array([f]))[0] == pytest.approx(float(y @ (a @ coef)), rel=1e-6)
