@@ -114,7 +114,8 @@ if DATABASE_URL:
         options["server_side_binding"] = True
         # Our pool is in-process (no PgBouncer in between), so prepared statements are
         # safe: a statement run twice on a connection is planned once, not every time.
-        options.setdefault("prepare_threshold", env_int("DB_PREPARE_THRESHOLD", 2, minimum=0))
+        # 0 turns them off (behind PgBouncer in transaction mode, say).
+        options.setdefault("prepare_threshold", env_int("DB_PREPARE_THRESHOLD", 2, minimum=0) or None)
         if DB_POOL_SIZE:
             options["pool"] = {"min_size": 1, "max_size": DB_POOL_SIZE, "timeout": 10}
 else:
