@@ -40,12 +40,38 @@ def _send(task, pk: int, at: dt.datetime | None, producer=None) -> None:
         task.apply_async((pk,), producer=producer)
 
 
-def enqueue(rows: Iterable[tuple[int, dt.datetime | None]]) -> int:
-    """One delivery task per ``(node configuration id, expected send time)``; returns how many went.
+# Up to this many rows the request enqueues their tasks itself; a larger
+# configuration hands the list to one fan-out task, so the API does not wait for
+# hundreds of broker round trips (about 0.4 ms each).
+FAN_OUT_ABOVE = 8
 
-    Runs after the commit that saved the rows. If the Celery broker is down the rows
-    stay queued with their send times, and the listener's sweep enqueues them later.
+
+def enqueue(rows: Iterable[tuple[int, dt.datetime | None]]) -> int:
+    """One delivery task per ``(node configuration id, expected send time)``; returns how many
+    were handed on (directly, or to the fan-out task).
+
+    Runs after the commit that saved the rows. If the Celery broker is down, or a
+    worker dies with the fan-out task, the rows stay queued with their send times,
+    and the listener's sweep enqueues them later.
     """
+    rows = list(rows)
+    if len(rows) > FAN_OUT_ABOVE:
+        try:
+            fan_out.apply_async(([(pk, at.isoformat() if at else None) for pk, at in rows],))
+            return len(rows)
+        except Exception:
+            logger.exception("could not enqueue the fan-out task; the listener's sweep will enqueue the rows")
+            return 0
+    return _enqueue_each(rows)
+
+
+@shared_task(name="configs.fan_out", ignore_result=True)
+def fan_out(rows: list[tuple[int, str | None]]) -> int:
+    """Enqueue the delivery tasks of a large configuration, from a worker."""
+    return _enqueue_each([(pk, dt.datetime.fromisoformat(at) if at else None) for pk, at in rows])
+
+
+def _enqueue_each(rows: list[tuple[int, dt.datetime | None]]) -> int:
     sent = 0
     try:
         with deliver.app.producer_or_acquire() as producer:

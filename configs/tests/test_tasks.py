@@ -178,6 +178,34 @@ def test_the_delivery_tasks_leave_before_the_trace_events_are_pushed(
     assert happened == ["task", "task", "task", "configuration.created", "configuration.scheduled"]
 
 
+def test_a_large_configuration_hands_its_rows_to_one_fan_out_task(monkeypatch, scheduled):
+    at = timezone.now() + dt.timedelta(seconds=30)
+    rows = [(pk, at + dt.timedelta(seconds=pk)) for pk in range(1, tasks.FAN_OUT_ABOVE + 2)]
+    handed = []
+    monkeypatch.setattr(tasks.fan_out, "apply_async", lambda args: handed.append(args))
+    assert tasks.enqueue(rows) == len(rows)
+    assert scheduled == [] and len(handed) == 1  # one message from the request, not one per row
+    # The worker then enqueues one delivery task per row at its slot (the list went as JSON).
+    (payload,) = json.loads(json.dumps(handed[0]))
+    assert tasks.fan_out(payload) == len(rows)
+    assert scheduled == rows
+
+
+def test_a_small_configuration_enqueues_its_tasks_directly(monkeypatch, scheduled):
+    monkeypatch.setattr(tasks.fan_out, "apply_async", lambda args: pytest.fail("no fan-out for a few rows"))
+    rows = [(pk, None) for pk in range(1, tasks.FAN_OUT_ABOVE + 1)]
+    assert tasks.enqueue(rows) == len(rows) and scheduled == rows
+
+
+def test_a_broker_refusing_the_fan_out_leaves_the_rows_to_the_sweep(monkeypatch, caplog):
+    def refuse(args):
+        raise ConnectionError("redis gone")
+
+    monkeypatch.setattr(tasks.fan_out, "apply_async", refuse)
+    assert tasks.enqueue([(pk, None) for pk in range(20)]) == 0
+    assert "sweep will enqueue" in caplog.text
+
+
 def test_a_configuration_that_fails_planning_enqueues_nothing(
     testbed, users, nodes, scheduled, django_capture_on_commit_callbacks
 ):
