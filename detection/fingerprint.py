@@ -32,11 +32,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from detection.camera import Camera
 from detection.detectors.base import Detection
+from detection.fingerprint_kernels import (
+    chord_means,
+    duty_and_squareness,
+    explained_variance,
+    harmonic_peak,
+    levels_and_detrended,
+    refine_frequency,
+)
 from detection.lights import Fingerprint
 
 MIN_PERIODS = 2.0
@@ -69,30 +76,15 @@ def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_sha
     r1 = min(h, int(math.floor(cy + 0.92 * radius)) + 1)
     if r1 - r0 < 1:
         return np.empty(0)
-    rows = np.arange(r0, r1)
-    half = width_share * np.sqrt(np.maximum(radius * radius - (rows - cy) ** 2, 0.0))
-    left = np.minimum(np.maximum(np.floor(cx - half), 0), w).astype(np.intp)
-    right = np.minimum(np.maximum(np.ceil(cx + half) + 1, 0), w).astype(np.intp)
-    ok = right - left >= 2
-    if not ok.all():
-        if not ok.any():
-            return np.empty(0)
-        rows, left, right = rows[ok], left[ok], right[ok]
-    # Row sums from an integral image of the node's own columns only (OpenCV, exact
-    # in integers); row i's sum over [l, r) is ii[i+1, r] - ii[i+1, l] - ii[i, r] + ii[i, l].
-    c0 = int(left.min())
-    ii = cv2.integral(gray[r0:r1, c0 : int(right.max())])
-    i, lc, rc = rows - r0, left - c0, right - c0
-    sums = ii[i + 1, rc] - ii[i + 1, lc] - ii[i, rc] + ii[i, lc]
-    return sums / (right - left)
+    # The columns of the widest chord (a pixel more each side, against rounding).
+    c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
+    c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
+    if c1 - c0 < 2:
+        return np.empty(0)
+    return chord_means(gray[r0:r1, c0:c1], r0, c0, w, float(cx), float(cy), float(radius), width_share)
 
 
-def _spectrum(y: np.ndarray, oversample: int = 8) -> tuple[np.ndarray, np.ndarray]:
-    """Power on a frequency grid ``oversample`` times finer than 1/len (zero-padded FFT)."""
-    n = y.size
-    size = 1 << int(math.ceil(math.log2(oversample * n)))
-    power = np.abs(np.fft.rfft(y, size)) ** 2 / n
-    return np.arange(power.size) / size, power
+REFINE_OFFSETS = 1.0 + np.linspace(-0.04, 0.04, 5)  # the refinement's grid, relative to the peak
 
 
 def read_stripes(
@@ -106,38 +98,24 @@ def read_stripes(
     if n < MIN_ROWS:
         return StripeReading(None, "too_few_periods")
     bg = float(np.median(gray[::8, ::8])) if background is None else background
-    srt = np.sort(prof)
-    lo, hi = float(srt[int(0.05 * (n - 1))]), float(srt[int(round(0.95 * (n - 1)))])
+    # Levels at 5 % and 95 %; and the profile less level, slope and curvature (a halo
+    # gradient, the diffuser's fall-off towards the rim) for the period search.
+    lo, hi, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
     depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
     # Washed out first: a flat profile has no period worth counting (or searching for).
     if depth < MIN_DEPTH or hi - lo < 6.0:
         return StripeReading(None, "washed_out", 0.0, depth)
-    # Remove level, slope and curvature (a halo gradient, the diffuser's fall-off
-    # towards the rim) before the search.
-    y = prof - _baseline(n) @ (_baseline(n).T @ prof)
-    freqs, power = _spectrum(y)
-    (usable,) = ((freqs >= 1.0 / n) & (freqs <= 0.45)).nonzero()
-    if usable.size < 3:
+    # The periodogram on a grid 8 times finer than 1/n (zero-padded FFT), its
+    # harmonic sum's peak: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k.
+    size = 1 << int(math.ceil(math.log2(8 * n)))
+    f = harmonic_peak(np.fft.rfft(y, size), n, size)
+    if f < 0:
         return StripeReading(None, "too_few_periods")
-    # Harmonic sum on the FFT grid: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k.
-    harmonic = power[usable].copy()
-    for k, weight in ((2, 0.5), (3, 1.0 / 3.0)):
-        idx = k * usable
-        ok = idx < power.size
-        harmonic[ok] += weight * power[idx[ok]]
-    i = int(usable[int(harmonic.argmax())])
-    f = float(freqs[i])
-    if 0 < i < power.size - 1:
-        a, b, c = power[i - 1], power[i], power[i + 1]
-        denom = a - 2 * b + c
-        if denom < 0:
-            f += min(1.0, max(-1.0, float(0.5 * (a - c) / denom))) * float(freqs[1])
     if f * n < 0.8 * MIN_PERIODS:
         return StripeReading(None, "too_few_periods", f * n, depth)
-    f, explained, explained_at_half = _refine(y, f)
+    f, explained, explained_at_half, total = _refine(y, f)
     periods = f * n
-    total = float(np.dot(y, y))  # y has no mean left
-    r2 = float(explained / total) if total > 0 else 0.0
+    r2 = float(explained / total) if total > 0 else 0.0  # y has no mean left
     if periods < MIN_PERIODS:
         return StripeReading(None, "too_few_periods", periods, depth, r2)
     if r2 < MIN_R2:
@@ -149,11 +127,7 @@ def read_stripes(
         return StripeReading(None, "too_few_periods", 0.5 * periods, depth, r2)
     period_rows = 1.0 / f
     whole = int(math.floor(periods)) * period_rows
-    span = prof[: max(2, int(round(whole)))]
-    mid = 0.5 * (lo + hi)
-    duty = float((span > mid).mean())
-    z = (prof - lo) / max(hi - lo, 1e-6)
-    squareness = float(((z < 0.2) | (z > 0.8)).mean())
+    duty, squareness = duty_and_squareness(prof, max(2, int(round(whole))), lo, hi)
     # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
     # cannot pass for one however blurred; near 50 % only its flat tops tell.
     modulation = "pwm" if abs(duty - 0.5) > 0.12 or squareness >= PWM_SQUARENESS else "sin"
@@ -227,45 +201,20 @@ def _baseline(n: int) -> np.ndarray:
 
 def _explained(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
     """Variance of ``y`` that a quadratic baseline plus a 3-harmonic series explains,
-    for each frequency of ``freqs`` (cycles per row): batched normal equations, one
-    solve for all (harmonics at or above the Nyquist limit are left out)."""
-    n = y.size
-    # Design matrices as rows (freqs × 9 × n): baseline, then cos and sin of the
-    # three harmonics, the upper two by the angle-sum identities (cheaper than trig).
-    a = np.empty((freqs.size, 9, n))
-    a[:, :3] = _baseline(n).T
-    phase = (2 * np.pi) * freqs[:, None] * np.arange(n, dtype=np.float64)
-    c1, s1 = np.cos(phase), np.sin(phase)
-    a[:, 3], a[:, 6] = c1, s1
-    a[:, 4], a[:, 7] = c1 * c1 - s1 * s1, 2.0 * c1 * s1
-    a[:, 5], a[:, 8] = a[:, 4] * c1 - a[:, 7] * s1, a[:, 7] * c1 + a[:, 4] * s1
-    for k, (cos_row, sin_row) in ((2, (4, 7)), (3, (5, 8))):
-        aliased = k * freqs >= 0.5
-        if aliased.any():
-            a[aliased, cos_row] = a[aliased, sin_row] = 0.0
-    aty = a @ y
-    coef = np.linalg.solve(a @ a.transpose(0, 2, 1) + 1e-9 * np.eye(9), aty[:, :, None])[:, :, 0]
-    return (coef * aty).sum(axis=1)
+    for each frequency of ``freqs`` (cycles per row); harmonics at or above the
+    Nyquist limit are left out (:func:`~detection.fingerprint_kernels.explained_variance`)."""
+    return explained_variance(np.asarray(y, np.float64), _baseline(y.size), np.asarray(freqs, np.float64))
 
 
-def _refine(y: np.ndarray, f: float, span: float = 0.04, steps: int = 5) -> tuple[float, float, float]:
-    """The frequency near ``f`` whose 3-harmonic series explains most of ``y``, the
-    variance it explains (over a quadratic baseline), and the most that half of it
-    explains (searched the same way, for the subharmonic check).
+def _refine(y: np.ndarray, f: float) -> tuple[float, float, float, float]:
+    """The frequency near ``f`` (within ±4 %) whose 3-harmonic series explains most of
+    ``y``, the variance it explains (over a quadratic baseline), the most that half
+    of it explains (searched the same way, for the subharmonic check), and ``y``'s
+    variance.
 
     The periodogram peak is biased when only two or three periods are in view;
-    a least-squares fit is not. Every frequency of both grids is fitted at once,
-    and a parabola through the best of them and its neighbours places the maximum
-    between grid points.
+    a least-squares fit is not. Every frequency of both grids is fitted in one
+    compiled call, and a parabola through the best of them and its neighbours
+    places the maximum between grid points.
     """
-    grid = f * (1.0 + np.linspace(-span, span, steps))
-    explained = _explained(y, np.concatenate([grid, 0.5 * grid]))
-    explained, half = explained[:steps], float(explained[steps:].max())
-    best = int(explained.argmax())
-    if 0 < best < steps - 1:
-        lo, mid, hi = explained[best - 1 : best + 2]
-        curve = lo - 2 * mid + hi
-        if curve < 0:
-            shift = 0.5 * (lo - hi) / curve
-            return float(grid[best] + shift * (grid[1] - grid[0])), float(mid - 0.25 * (lo - hi) * shift), half
-    return float(grid[best]), float(explained[best]), half
+    return refine_frequency(y, _baseline(y.size), f, REFINE_OFFSETS)

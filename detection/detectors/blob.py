@@ -46,8 +46,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from detection.detectors import kernels
 from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
-from detection.detectors.circles import Fit, disk_area_in_frame, fit_circles
+from detection.detectors.circles import Fit, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
 
 SQRT_2PI = math.sqrt(2.0 * math.pi)
@@ -81,6 +82,11 @@ class _Candidate:
     local: float = 0.0  # background level around it
     fit: Fit | None = None
     reject: str | None = None  # why the verdict said no
+
+    @property
+    def label_array(self) -> np.ndarray:
+        """Its labels as an array, for the kernels."""
+        return np.array(self.labels, np.int32)
 
 
 @dataclass
@@ -174,8 +180,9 @@ class BlobDetector:
         Each row is searched only near the candidate's own pixels in it (MARGIN px
         beyond them; farther pixels read as the local background), so a neighbour in
         the same row cannot lend it an edge. The windows of all candidates are laid
-        end to end in one flat array, so the work grows with their area, and the
-        per-pixel steps (smoothing, masking) run in OpenCV.
+        end to end in one flat array, smoothed in OpenCV; the masking, the rows, the
+        fits and the blur estimates are compiled kernels (:mod:`.kernels`), one call
+        each for all candidates but the masking (one per window).
         """
         gray, w = frame.gray, frame.w
         flats, boxes = [], []
@@ -185,102 +192,35 @@ class BlobDetector:
             roi = gray[y0:y1, x0:x1]
             c.xs = c.ys = np.empty(0)
             c.fit, c.sigma, c.peak = None, float("inf"), 0.0
+            smooth = cv2.sepFilter2D(roi, cv2.CV_32F, RIM_KERNEL, RIM_KERNEL)
             # The local background: the darker pixels of the window's border, which
             # lies MARGIN pixels outside the candidate wherever the frame allows.
-            border = np.concatenate([roi[0], roi[-1], roi[1:-1, 0], roi[1:-1, -1]])
-            if border.size >= 8:
-                border.partition(border.size // 4)
-                c.local = float(border[border.size // 4])
-            else:
-                c.local = frame.background
-            smooth = cv2.sepFilter2D(roi, cv2.CV_32F, RIM_KERNEL, RIM_KERNEL)
-            np.copyto(smooth, np.float32(c.local), where=self._own_mask(c, x0, y0, x1, y1, MARGIN) == 0)
+            c.local = kernels.window_background_and_mask(
+                roi, smooth, c.label_img, c.label_array, c.scale, c.ox, c.oy, x0, y0, MARGIN, frame.background
+            )
             flats.append(smooth.ravel())
-            boxes.append((x0, y0, x1 - x0, y1 - y0, c.local))
+            boxes.append((x0, y0, x1 - x0, y1 - y0))
         if not flats:
             return
-        # Every row of every window, described by its candidate's window.
-        box = np.array(boxes)
-        rows = box[:, 3].astype(np.intp)
-        owner = np.arange(len(cands)).repeat(rows)
-        first_row = np.concatenate([[0], rows.cumsum()[:-1]])
-        row_x0, width = box[owner, 0].astype(np.intp), box[owner, 2].astype(np.intp)
-        row_y = np.arange(owner.size) - first_row[owner] + box[owner, 1].astype(np.intp)
-        local = box[owner, 4].astype(np.float32)
-        v = np.concatenate(flats)
-        start = np.concatenate([[0], width.cumsum()[:-1]])
-        end = start + width
-        rowmax = np.maximum.reduceat(v, start)
-        # A candidate's rows are consecutive, so its peak is a reduction over them.
-        peaks = np.maximum.reduceat(rowmax, first_row)
-        for c, peak in zip(cands, peaks.tolist(), strict=True):
+        box = np.array(boxes, np.intp).T
+        local = np.array([c.local for c in cands])
+        peaks, xs, ys, blur, group = kernels.rim_points(
+            np.concatenate(flats), box[0], box[1], box[2], box[3], local,
+            max(self.min_contrast_dn, 4 * frame.noise), w, STEP,
+        )  # fmt: skip
+        count = len(cands)
+        rows, has = kernels.fit_circles_grouped(xs, ys, group, count, 1)
+        fits = fits_from_rows(rows, has)
+        rim = kernels.rim_blur_and_extent(xs, ys, blur, group, count, rows[:, 0], np.where(has, rows[:, 2], 0.0))
+        bounds = np.concatenate([[0], rim[:, 5].astype(np.intp).cumsum()]).tolist()
+        for k, (c, fit, peak, (sigma, x_min, y_min, x_max, y_max, n)) in enumerate(
+            zip(cands, fits, peaks.tolist(), rim.tolist(), strict=True)
+        ):
             c.peak = peak
-        contrast = rowmax - local
-        floor = np.maximum(max(self.min_contrast_dn, 4 * frame.noise), 0.3 * (peaks[owner] - local))
-        keep = contrast >= floor
-        t = local + 0.5 * contrast
-        # First and last pixel at or above the row's half height (every kept row has
-        # one: its maximum).
-        (above,) = (v >= t.repeat(width)).nonzero()
-        first = above[np.minimum(above.searchsorted(start), above.size - 1)]
-        last = above[np.maximum(above.searchsorted(end) - 1, 0)]
-        # Left rim: between first-1 (below) and first; right rim: between last+1
-        # (below) and last. Inside the row's window, and not on the frame's border.
-        lok = keep & (first > start) & (row_x0 + (first - 1 - start) > 0)
-        rok = keep & (last < end - 1) & (row_x0 + (last + 1 - start) < w - 1)
-        # Both rims of every row interleaved (keeping the candidates in order), each a
-        # crossing between a pixel below the half height and its neighbour above it,
-        # ``out`` = -1 (leftwards) or +1 the direction from the node's inside outwards.
-        ok = np.array([lok, rok]).T.ravel()
-        below = np.array([first - 1, last + 1]).T.ravel()[ok]
-        out = np.array([-np.ones_like(first), np.ones_like(first)]).T.ravel()[ok]
-        row = np.arange(owner.size).repeat(2)[ok]
-        level, lo, hi = t[row], start[row], end[row] - 1
-        dark, lit = v[below], v[below - out]
-        rise = np.maximum(lit - dark, 1e-6)
-        xs = below - lo + row_x0[row] - out * np.minimum(np.maximum((level - dark) / rise, 0.0), 1.0)
-        ys = row_y[row].astype(np.float64)
-        # Rim blur: a Gaussian-blurred step of height C has slope C/(σ√2π) at its middle.
-        # C is the step measured across the rim itself (±STEP px), not down to the
-        # background, so a node's glow outside its rim does not pass for blur. Beyond
-        # its row's window a row reads as the local background.
-        steps = np.array([below - out * (STEP + 1), below + out * STEP])
-        beyond = (steps < lo) | (steps > hi)
-        inner, outer = np.where(beyond, local[row], v[np.minimum(np.maximum(steps, lo), hi)])
-        blur = (inner - outer) / (np.maximum(rise, 1e-3) * SQRT_2PI)
-        group = owner[row]
-        bounds = group.searchsorted(np.arange(len(cands) + 1)).tolist()
-        fits = fit_circles(xs, ys, group.astype(np.intp), len(cands))
-        if xs.size:
-            present = [k for k in range(len(cands)) if bounds[k + 1] > bounds[k]]
-            starts = [bounds[k] for k in present]
-            points = np.array([xs, ys])
-            lows, highs = np.minimum.reduceat(points, starts, axis=1), np.maximum.reduceat(points, starts, axis=1)
-            # A row crosses the rim at an angle: where the rim's normal is θ off the row,
-            # the row sees the blur stretched by 1/cos θ (cos θ = |x - cx|/r on the fit).
-            # The blur is read where that stretch stays under √2 (unless it nowhere does).
-            centre = np.array([(f.cx, f.r) if f is not None else (0.0, 0.0) for f in fits]).T
-            cx, r = centre[0][group], centre[1][group]
-            stretched = (r > 0) & (np.abs(xs - cx) < 0.7 * r)
-            counts = np.add.reduceat(~stretched, starts)
-            usable = counts > 0
-            stretched &= usable[np.searchsorted(starts, np.arange(xs.size), side="right") - 1]
-            # Per candidate, the median rim blur of those points: one sort of the blurs
-            # offset by candidate (the points are in candidate order), stretched ones last.
-            low, span = float(blur.min()), float(blur.max() - blur.min()) + 1.0
-            by_candidate = np.sort(np.where(stretched, span - 0.5, blur - low) + group * span)
-            middles = [
-                bounds[k] + (n // 2 if n else (bounds[k + 1] - bounds[k]) // 2)
-                for k, n in zip(present, counts.tolist(), strict=True)
-            ]
-            sigmas = (by_candidate[middles] - np.asarray(present) * span + low).tolist()
-            for j, k in enumerate(present):
-                c = cands[k]
+            if n:
                 c.xs, c.ys = xs[bounds[k] : bounds[k + 1]], ys[bounds[k] : bounds[k + 1]]
-                c.sigma = sigmas[j]
-                (c.x_min, c.y_min), (c.x_max, c.y_max) = lows[:, j].tolist(), highs[:, j].tolist()
-        for c, fit in zip(cands, fits, strict=True):
-            c.fit = fit if c.xs.size >= self.min_points else None
+                c.sigma, c.x_min, c.y_min, c.x_max, c.y_max = sigma, x_min, y_min, x_max, y_max
+            c.fit = fit if n >= self.min_points else None
 
     # --- grouping the stripes of one node, splitting joined nodes -----------------------
 
@@ -441,7 +381,7 @@ class BlobDetector:
             return "spills out"
         # ... and shows a fair share of the part of it inside the frame.
         inside = fit.r <= fit.cx <= frame.w - fit.r and fit.r <= fit.cy <= frame.h - fit.r
-        disk = math.pi * fit.r * fit.r if inside else disk_area_in_frame(fit.cx, fit.cy, fit.r, frame.w, frame.h)
+        disk = math.pi * fit.r * fit.r if inside else kernels.disk_area_rows(fit.cx, fit.cy, fit.r, frame.w, frame.h)
         if not partial and c.area < self.min_fill * disk:
             return "too little of the disk"
         # A node mostly outside the frame cannot be told from a glow or a reflection
@@ -458,10 +398,9 @@ class BlobDetector:
 
     def _spill(self, c: _Candidate, fit: Fit, reach: float) -> float:
         """Share of the candidate's pixels farther than ``reach`` from the circle's centre."""
-        ys, xs = np.nonzero(self._own_mask(c, c.x0, c.y0, c.x1, c.y1))
-        if xs.size == 0:
-            return 1.0
-        return float(np.mean(np.hypot(xs + c.x0 - fit.cx, ys + c.y0 - fit.cy) > reach))
+        return kernels.share_beyond(
+            c.label_img, c.label_array, c.scale, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1, fit.cx, fit.cy, reach
+        )
 
     @staticmethod
     def _elongated(c: _Candidate, fit: Fit) -> bool:
@@ -471,17 +410,9 @@ class BlobDetector:
         outline is a circle. An ellipse leaves residuals ``≈ A·cos 2θ + B·sin 2θ``
         around its best circle, of amplitude half the difference of its axes.
         """
-        dx, dy = c.xs - fit.cx, c.ys - fit.cy
-        rho2 = dx * dx + dy * dy + 1e-12
-        res = np.sqrt(rho2) - fit.r
-        # cos 2θ and sin 2θ without the angle; least squares by the 2×2 normal equations.
-        basis = np.array([(dx * dx - dy * dy) / rho2, 2.0 * dx * dy / rho2])
-        (cc, cs), (_, ss) = basis @ basis.T
-        bc, bs = basis @ res
-        det = cc * ss - cs * cs
-        if not abs(det) > 1e-12:
+        amp = kernels.ellipse_amplitude(c.xs, c.ys, fit.cx, fit.cy, fit.r)
+        if math.isnan(amp):
             return False
-        amp = math.hypot((ss * bc - cs * bs) / det, (cc * bs - cs * bc) / det)
         if amp >= fit.r:
             return True
         return (fit.r + amp) / (fit.r - amp) > 1.2 + 1.5 / fit.r
@@ -489,23 +420,9 @@ class BlobDetector:
     @staticmethod
     def _straight(c: _Candidate, fit: Fit) -> bool:
         """True when each side's rim points lie on a line better than on the circle."""
-        dx, dy = c.xs - fit.cx, c.ys - fit.cy
-        res = np.sqrt(dx * dx + dy * dy) - fit.r
-        inlier = np.abs(res) < max(1.5, 0.06 * fit.r)
-        right = dx >= 0
-        # Per side (left, right) the inliers' moments, for a least-squares line
-        # x = slope·y + icpt and the circle's residual, in closed form.
-        sides = np.array([inlier & ~right, inlier & right], np.float64)
-        moments = np.array([np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy, res * res])
-        n, sx, sy, sxx, sxy, syy, srr = moments @ sides.T  # each (left, right)
-        verdicts = []
-        for k in (0, 1):
-            if n[k] < 6:
-                continue
-            mx, my = sx[k] / n[k], sy[k] / n[k]
-            var_y, cov = syy[k] / n[k] - my * my, sxy[k] / n[k] - mx * my
-            line = sxx[k] / n[k] - mx * mx - (cov * cov / var_y if var_y > 0 else 0.0)
-            verdicts.append(math.sqrt(max(line, 0.0)) < 0.8 * math.sqrt(srr[k] / n[k]))
+        # Per side (left, right): inliers, RMS off their best line, RMS off the circle.
+        sides = kernels.side_straightness(c.xs, c.ys, fit.cx, fit.cy, fit.r).tolist()
+        verdicts = [line < 0.8 * circle for n, line, circle in sides if n >= 6]
         return bool(verdicts) and all(verdicts)
 
     def _suppress(self, frame: _Frame, found: list[Detection]) -> list[Detection]:

@@ -3,10 +3,11 @@ import pytest
 
 from detection.camera import Pose
 from detection.detectors import available, get_detector
-from detection.detectors.circles import _solve_symmetric3, fit_circle, fit_circles
+from detection.detectors.circles import fit_circle, fit_circles
 from detection.lights import NodeLight
 from detection.render.frame import Optics
 from detection.tests import frames
+from detection.tests.numpy_reference import _solve_symmetric3
 
 
 def best_iou(dets, box):
