@@ -258,9 +258,8 @@ def create_configuration(
             for index, ((node, light, values), payload, slot) in enumerate(zip(planned, payloads, slots, strict=True))
         )
         # One delivery task per node (through a fan-out task for many), once the rows are
-        # visible to the worker. Commit
-        # hooks run in the order they are added: this one goes before the trace pushes
-        # below, so the downlinks do not wait for the browsers.
+        # visible to the worker. Commit hooks run in the order they are added: this one
+        # goes before the trace pushes below, so the downlinks do not wait for the browsers.
         transaction.on_commit(partial(tasks.enqueue, [(row.pk, row.expected_send_at) for row in rows]))
         emit(
             testbed,
