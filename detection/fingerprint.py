@@ -44,6 +44,7 @@ from detection.fingerprint_kernels import (
     levels_and_detrended,
     refine_frequency,
 )
+from detection.fingerprint_kernels import warm_up as warm_up_kernels
 from detection.lights import Fingerprint
 
 MIN_PERIODS = 2.0
@@ -142,6 +143,11 @@ def read_stripes(
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, duty_range)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the reading's kernels, on tiny inputs."""
+    warm_up_kernels(_baseline(12))
 
 
 def _duty_range(measured: float, e: float, slack: float = 0.12, saturated: bool = False) -> tuple[float, float] | None:

@@ -12,9 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from detection import fingerprint
 from detection.camera import Camera
-from detection.detectors import Detector, get_detector
+from detection.detectors import Detector, get_detector, kernels
 from detection.detectors.base import Detection, LazyGray, without_ipp
+from detection.detectors.kernels import kth_smallest_u8
 from detection.fingerprint import read_stripes
 from detection.identify import Tolerance, identify
 from detection.lights import NodeLight
@@ -54,6 +56,20 @@ def detector_named(name: str | None) -> Detector:
     return _DETECTORS[key]
 
 
+_WARM = False
+
+
+def warm_up_kernels() -> None:
+    """Compile (or load from numba's on-disk cache) the detector's and the stripe
+    reading's kernels once per process, so a frame's ``elapsed_ms`` never counts it
+    (:func:`process_frame` calls it before it starts the clock)."""
+    global _WARM
+    if not _WARM:
+        kernels.warm_up()
+        fingerprint.warm_up()
+        _WARM = True
+
+
 def process_frame(
     image: np.ndarray,
     camera: Camera | None = None,
@@ -67,6 +83,7 @@ def process_frame(
     and without a camera geometry (focal length, height) and nodes no pose.
     """
     det = detector_named(detector) if detector is None or isinstance(detector, str) else detector
+    warm_up_kernels()  # once per process: compiling or loading the kernels is no frame's time
     start = time.perf_counter()
     # Detectors and the fingerprints read gray levels where they need them only.
     gray = LazyGray(image)
@@ -75,8 +92,8 @@ def process_frame(
     cam = camera.resolved(w, h) if camera is not None else None
     if cam is not None and cam.row_time_us and detections:
         step = max(8, int(math.sqrt(h * w / 40_000)))  # some 40 000 samples at most
-        sample = gray.sparse(step).ravel()
-        background = float(np.partition(sample, sample.size // 2)[sample.size // 2])
+        sample = gray.sparse(step)
+        background = float(kth_smallest_u8(sample, sample.size // 2))
         with without_ipp():  # small regions: IPP's dispatch would cost more than the work
             for d in detections:
                 reading = read_stripes(gray, d, cam, background)

@@ -4,8 +4,10 @@ imitated by reflections and fixtures.
 
 It is built around what a frame costs: only one pass touches the whole frame, at
 reduced resolution; everything else works inside the candidates' regions, and
-for all candidates of a frame at once (a NumPy call costs about a microsecond
-whatever its size, so the number of calls, not of pixels, sets the time).
+for all candidates of a frame at once. A NumPy call costs about a microsecond
+whatever its size, so the number of calls, not of pixels, sets the time: the
+per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
+(:mod:`.kernels`, numba), one call a stage for all candidates.
 
 1. **Candidates** (:mod:`.coarse`) — the frame shrunk to about a sixteenth of its
    pixels (a colour frame is never converted whole: its green channel is sampled),
@@ -51,12 +53,12 @@ from detection.detectors.base import Detection, LazyGray, default_radius_range, 
 from detection.detectors.circles import Fit, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
 
-SQRT_2PI = math.sqrt(2.0 * math.pi)
 MARGIN = 4  # px around a candidate searched for its rim
 STEP = 4  # px each side of a rim crossing over which its height is measured
 # The rim is read on the frame smoothed by this Gaussian (5×5, σ 0.9 px): it steadies
 # the half-height crossing against noise without moving it.
-RIM_KERNEL = cv2.getGaussianKernel(5, 0.9, cv2.CV_32F)
+RIM_TAPS = cv2.getGaussianKernel(5, 0.9, cv2.CV_32F).ravel()
+NO_POINTS = np.empty(0)
 
 
 @dataclass
@@ -147,29 +149,6 @@ class BlobDetector:
 
     # --- measuring a candidate ----------------------------------------------------------
 
-    @staticmethod
-    def _own_mask(c: _Candidate, x0: int, y0: int, x1: int, y1: int, reach: int = 0) -> np.ndarray:
-        """The candidate's pixels in the frame window [x0, x1) × [y0, y1), as 0/1,
-        widened by ``reach`` px each way along its rows (on the label image, before it
-        is scaled up: a whole label pixel at a time)."""
-        k = c.scale
-        lx0, ly0, lx1, ly1 = x0 // k, y0 // k, -(-x1 // k), -(-y1 // k)
-        out = np.zeros((ly1 - ly0, lx1 - lx0), np.uint8)
-        lh, lw = c.label_img.shape
-        ox, oy = c.ox // k, c.oy // k
-        ax0, ay0 = max(lx0, ox), max(ly0, oy)
-        ax1, ay1 = min(lx1, ox + lw), min(ly1, oy + lh)
-        if ax1 > ax0 and ay1 > ay0:
-            window = c.label_img[ay0 - oy : ay1 - oy, ax0 - ox : ax1 - ox]
-            hit = window == c.labels[0] if len(c.labels) == 1 else np.isin(window, c.labels)
-            out[ay0 - ly0 : ay1 - ly0, ax0 - lx0 : ax1 - lx0] = hit
-        if reach > 0:
-            out = cv2.dilate(out, np.ones((1, 2 * (-(-reach // k)) + 1), np.uint8))
-        if k > 1:
-            out = cv2.resize(out, (out.shape[1] * k, out.shape[0] * k), interpolation=cv2.INTER_NEAREST)
-            out = out[y0 - ly0 * k : y0 - ly0 * k + (y1 - y0), x0 - lx0 * k : x0 - lx0 * k + (x1 - x0)]
-        return out
-
     def _measure(self, frame: _Frame, c: _Candidate) -> None:
         self._measure_all(frame, [c])
 
@@ -179,47 +158,47 @@ class BlobDetector:
 
         Each row is searched only near the candidate's own pixels in it (MARGIN px
         beyond them; farther pixels read as the local background), so a neighbour in
-        the same row cannot lend it an edge. The windows of all candidates are laid
-        end to end in one flat array, smoothed in OpenCV; the masking, the rows, the
-        fits and the blur estimates are compiled kernels (:mod:`.kernels`), one call
-        each for all candidates but the masking (one per window).
+        the same row cannot lend it an edge. The windows of all candidates (which
+        share one label image) are laid end to end in one flat array; smoothing and
+        masking, the rows, the fits and the blur estimates are each one call of a
+        compiled kernel (:mod:`.kernels`) for all of them.
         """
         gray, w = frame.gray, frame.w
-        flats, boxes = [], []
+        if not cands:
+            return
+        grays, boxes, labels, label_starts = [], [], [], [0]
         for c in cands:
             x0, y0 = max(0, c.x0 - MARGIN), max(0, c.y0 - MARGIN)
             x1, y1 = min(w, c.x1 + MARGIN), min(frame.h, c.y1 + MARGIN)
-            roi = gray[y0:y1, x0:x1]
-            c.xs = c.ys = np.empty(0)
-            c.fit, c.sigma, c.peak = None, float("inf"), 0.0
-            smooth = cv2.sepFilter2D(roi, cv2.CV_32F, RIM_KERNEL, RIM_KERNEL)
-            # The local background: the darker pixels of the window's border, which
-            # lies MARGIN pixels outside the candidate wherever the frame allows.
-            c.local = kernels.window_background_and_mask(
-                roi, smooth, c.label_img, c.label_array, c.scale, c.ox, c.oy, x0, y0, MARGIN, frame.background
-            )
-            flats.append(smooth.ravel())
+            grays.append(gray[y0:y1, x0:x1].ravel())
             boxes.append((x0, y0, x1 - x0, y1 - y0))
-        if not flats:
-            return
-        box = np.array(boxes, np.intp).T
-        local = np.array([c.local for c in cands])
-        peaks, xs, ys, blur, group = kernels.rim_points(
-            np.concatenate(flats), box[0], box[1], box[2], box[3], local,
-            max(self.min_contrast_dn, 4 * frame.noise), w, STEP,
+            labels.extend(c.labels)
+            label_starts.append(len(labels))
+        box = np.ascontiguousarray(np.array(boxes, np.intp).T)  # one row per field, contiguous
+        first = cands[0]  # the candidates of one call share their label image
+        v, local = kernels.smooth_and_mask_windows(
+            np.concatenate(grays), box[0], box[1], box[2], box[3],
+            first.label_img, np.array(labels, np.int32), np.array(label_starts, np.intp),
+            first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
         )  # fmt: skip
+        peaks, xs, ys, blur, group = kernels.rim_points(
+            v, box[0], box[1], box[2], box[3], local, max(self.min_contrast_dn, 4 * frame.noise), w, STEP
+        )
         count = len(cands)
         rows, has = kernels.fit_circles_grouped(xs, ys, group, count, 1)
-        fits = fits_from_rows(rows, has)
-        rim = kernels.rim_blur_and_extent(xs, ys, blur, group, count, rows[:, 0], np.where(has, rows[:, 2], 0.0))
-        bounds = np.concatenate([[0], rim[:, 5].astype(np.intp).cumsum()]).tolist()
-        for k, (c, fit, peak, (sigma, x_min, y_min, x_max, y_max, n)) in enumerate(
-            zip(cands, fits, peaks.tolist(), rim.tolist(), strict=True)
+        rim = kernels.rim_blur_and_extent(xs, ys, blur, group, count, rows, has)
+        end = 0
+        for c, fit, level, peak, (sigma, x_min, y_min, x_max, y_max, n) in zip(
+            cands, fits_from_rows(rows, has), local.tolist(), peaks.tolist(), rim.tolist(), strict=True
         ):
-            c.peak = peak
+            c.local, c.peak = level, peak
             if n:
-                c.xs, c.ys = xs[bounds[k] : bounds[k + 1]], ys[bounds[k] : bounds[k + 1]]
+                start, end = end, end + int(n)
+                c.xs, c.ys = xs[start:end], ys[start:end]
                 c.sigma, c.x_min, c.y_min, c.x_max, c.y_max = sigma, x_min, y_min, x_max, y_max
+            else:
+                c.xs = c.ys = NO_POINTS
+                c.sigma = float("inf")
             c.fit = fit if n >= self.min_points else None
 
     # --- grouping the stripes of one node, splitting joined nodes -----------------------
@@ -281,15 +260,16 @@ class BlobDetector:
         """Nodes whose halos merged into one candidate part at a higher threshold."""
         if c.area < 150:
             return []
-        own = self._own_mask(c, c.x0, c.y0, c.x1, c.y1)
+        own = kernels.own_mask(c.label_img, c.label_array, c.scale, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1)
         roi = cv2.GaussianBlur(frame.gray[c.y0 : c.y1, c.x0 : c.x1], (3, 3), 0)
         inside = roi[own > 0]
-        base = float(np.partition(inside, inside.size // 20)[inside.size // 20])
+        base = float(kernels.kth_smallest_u8(inside.reshape(1, -1), inside.size // 20))
         for share in (0.4, 0.65, 0.85):
             level = base + share * (c.peak - base)
             mask = ((roi > level) & (own > 0)).astype(np.uint8)
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((self.closing_rows, 1), np.uint8))
-            count, sub, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            count, sub = cv2.connectedComponents(mask, connectivity=8)
+            stats = kernels.component_stats(sub, count)  # as connectedComponentsWithStats, cheaper
             # Parts of joined nodes are each a fair share of the whole, not a fragment.
             least = 0.3 * min(c.x1 - c.x0, c.y1 - c.y0)
             parts = [

@@ -1,7 +1,9 @@
 """The blob detector's one pass over the whole frame, at reduced resolution.
 
 Everything here touches every pixel, so it runs on a shrunk copy of the frame and
-in OpenCV only: halving with ``INTER_AREA`` (a plain 2×2 mean, OpenCV's fast path;
+in OpenCV (the noise estimate's histogram is one compiled pass,
+:func:`~detection.detectors.kernels.neighbour_difference_median`): halving with
+``INTER_AREA`` (a plain 2×2 mean, OpenCV's fast path;
 a direct shrink by 4 or more costs several times as much), block statistics by
 further halving, then threshold, vertical closing and labelling. What it returns
 (the labelled regions standing out of the ceiling) is all the detector reads at
@@ -17,6 +19,7 @@ import cv2
 import numpy as np
 
 from detection.detectors.base import LazyGray
+from detection.detectors.kernels import neighbour_difference_median
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
 
@@ -64,11 +67,9 @@ def halve(image: np.ndarray, times: int) -> np.ndarray:
 
 def pixel_noise(gray: np.ndarray, row_step: int = 6) -> float:
     """Pixel noise (DN) from neighbour differences, blind to smooth background changes:
-    the median absolute difference of horizontal neighbours on every ``row_step``-th row."""
-    rows = gray[::row_step]
-    diff = cv2.absdiff(rows[:, 1:], rows[:, :-1])
-    counts = np.bincount(diff.ravel(), minlength=256).cumsum()
-    median = int(counts.searchsorted(counts[-1] / 2.0))
+    the median absolute difference of horizontal neighbours on every ``row_step``-th
+    row (one compiled pass, :func:`~detection.detectors.kernels.neighbour_difference_median`)."""
+    median = neighbour_difference_median(gray, row_step)
     return max(1.0, 1.4826 * median / math.sqrt(2.0))
 
 

@@ -1,6 +1,8 @@
 import json
 import math
+import time
 
+from detection import pipeline
 from detection.camera import Pose, wrap_angle
 from detection.pipeline import process_frame
 from detection.tests import frames
@@ -68,3 +70,15 @@ def test_the_thesis_detector_runs_the_same_pipeline():
     image, cam, _ = rendered()
     result = process_frame(image, cam, NODES, detector="cht")
     assert result.detector == "cht" and result.detections
+
+
+def test_compiling_the_kernels_is_no_frames_time(monkeypatch):
+    # A fresh process compiles (or loads) the numba kernels once, before the clock starts.
+    calls = []
+    monkeypatch.setattr(pipeline, "_WARM", False)
+    monkeypatch.setattr(pipeline.kernels, "warm_up", lambda: (calls.append(1), time.sleep(0.3)))
+    image, cam, _ = rendered()
+    first = process_frame(image, cam, NODES)
+    second = process_frame(image, cam, NODES)
+    assert calls == [1]  # once per process
+    assert first.elapsed_ms < 250.0 and second.elapsed_ms < 250.0

@@ -1,0 +1,702 @@
+"""Compiled (numba, nopython) kernels of the blob detector's per-candidate work.
+
+Why compiled: on the target machines a NumPy call costs one to a few microseconds
+whatever its size, and the blob detector's work after its one full-frame pass is
+on small arrays (a few hundred rim points, a few dozen rows per candidate), so
+the number of calls, not of pixels, set its time. Each kernel here does one
+stage as a single call over flat arrays: the candidate windows' smoothing,
+masking and local background, the rim crossings of all rows of all candidates,
+the batched circle fits (Kåsa + one robust Gauss–Newton step with Tukey
+weights), the rim blur and extent per candidate, the verdict's shape
+measurements, and two histogram statistics of 8-bit images (the frame's noise,
+an order statistic) that replace a sort or a partition.
+
+The maths and thresholds are those of the NumPy versions they replace (kept as
+references in ``detection/tests/numpy_reference.py`` and compared in
+``detection/tests/test_kernels.py``); float32 is kept where those computed in
+float32 so the rim points agree to the last bit (the 5×5 smoothing, summed in
+another order than OpenCV's, agrees to float32 rounding). ``cache=True`` keeps
+the compiled code on disk (``__pycache__``), so only the first run compiles;
+:func:`warm_up` loads or compiles it before a process times its first frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+F32 = np.float32
+
+
+@njit(cache=True)
+def window_background_and_mask(roi, smooth, label_img, labels, k, ox, oy, x0, y0, reach, fallback):
+    """The local background of a candidate's window (the value at the lower quarter
+    of its border pixels in ``roi``, or ``fallback`` with fewer than 8 of them), and
+    ``smooth`` set to it, in place, outside the candidate's own pixels widened by
+    ``reach`` frame px along rows (a whole label pixel at a time).
+
+    The window is the frame region [x0, x0 + width) × [y0, y0 + height); labels are
+    read on ``label_img`` (``k`` frame px per its pixel, its top-left at frame (ox, oy)).
+    """
+    hh, ww = roi.shape
+    nb = 2 * ww + 2 * max(hh - 2, 0)  # as the top, bottom, left, right lines list them
+    local = fallback
+    if nb >= 8:
+        # The (nb // 4)-th smallest border level, by counting (the levels are 8-bit).
+        counts = np.zeros(256, np.int64)
+        for x in range(ww):
+            counts[roi[0, x]] += 1
+            counts[roi[hh - 1, x]] += 1
+        for y in range(1, hh - 1):
+            counts[roi[y, 0]] += 1
+            counts[roi[y, ww - 1]] += 1
+        seen = 0
+        for level in range(256):
+            seen += counts[level]
+            if seen > nb // 4:
+                local = float(level)
+                break
+    lh, lw = label_img.shape
+    lx0, lx1 = x0 // k, -(-(x0 + ww) // k)
+    kox, koy = ox // k, oy // k
+    rr = -(-reach // k) if reach > 0 else 0
+    nl = labels.size
+    # Own label pixels of the window's label rows, then widened by rr along rows.
+    nx = lx1 - lx0
+    hit = np.zeros(nx, np.uint8)
+    near = np.zeros(nx, np.uint8)
+    fill = F32(local)
+    last_ly = -1
+    for y in range(hh):
+        ly = (y0 + y) // k
+        if ly != last_ly:
+            last_ly = ly
+            iy = ly - koy
+            for j in range(nx):
+                hit[j] = 0
+                ix = lx0 + j - kox
+                if 0 <= iy < lh and 0 <= ix < lw:
+                    v = label_img[iy, ix]
+                    for q in range(nl):
+                        if v == labels[q]:
+                            hit[j] = 1
+                            break
+            for j in range(nx):
+                near[j] = 0
+                for d in range(max(0, j - rr), min(nx, j + rr + 1)):
+                    if hit[d]:
+                        near[j] = 1
+                        break
+        for j in range(nx):
+            if near[j] == 0:
+                for x in range(max(0, (lx0 + j) * k - x0), min(ww, (lx0 + j + 1) * k - x0)):
+                    smooth[y, x] = fill
+    return local
+
+
+@njit(cache=True)
+def _reflect_101(i, n):
+    """Index ``i`` folded into [0, n) as OpenCV's BORDER_REFLECT_101 does (… 2 1 | 0 1 2 … n-1 | n-2 …)."""
+    if n == 1:
+        return 0
+    while i < 0 or i >= n:
+        i = -i if i < 0 else 2 * n - 2 - i
+    return i
+
+
+@njit(cache=True)
+def gaussian5(roi, taps, out):
+    """``roi`` (8-bit) filtered by the separable 5-tap kernel ``taps`` (float32, symmetric)
+    along rows then columns, borders reflected (BORDER_REFLECT_101), into ``out``
+    (float32): what ``cv2.sepFilter2D(roi, cv2.CV_32F, taps, taps)`` gives, to within
+    float32 rounding (about 1e-7 relative)."""
+    h, w = roi.shape
+    k0, k1, k2 = taps[0], taps[1], taps[2]
+    # Each row converted once into a buffer padded by its reflected borders, so the
+    # inner loop reads plain neighbours (and vectorises).
+    pad = np.empty(w + 4, np.float32)
+    tmp = np.empty((h, w), np.float32)
+    for y in range(h):
+        row = roi[y]
+        for x in range(w):
+            pad[x + 2] = F32(row[x])
+        for x in (-2, -1, w, w + 1):
+            pad[x + 2] = F32(row[_reflect_101(x, w)])
+        dst = tmp[y]
+        for x in range(w):
+            dst[x] = pad[x + 2] * k2 + (pad[x + 1] + pad[x + 3]) * k1 + (pad[x] + pad[x + 4]) * k0
+    for y in range(h):
+        ym1, yp1 = tmp[_reflect_101(y - 1, h)], tmp[_reflect_101(y + 1, h)]
+        ym2, yp2 = tmp[_reflect_101(y - 2, h)], tmp[_reflect_101(y + 2, h)]
+        mid = tmp[y]
+        dst = out[y]
+        for x in range(w):
+            dst[x] = mid[x] * k2 + (ym1[x] + yp1[x]) * k1 + (ym2[x] + yp2[x]) * k0
+
+
+@njit(cache=True)
+def smooth_and_mask_windows(
+    gray, box_x0, box_y0, box_w, box_h, label_img, label_values, label_starts, k, ox, oy, reach, fallback, taps
+):
+    """The levels every candidate's rows are read on, for all candidates at once:
+    each window's gray levels (``gray``: the windows' pixels end to end, row by row)
+    smoothed by :func:`gaussian5`, then set to the window's local background outside
+    the candidate's own pixels (see :func:`window_background_and_mask`; candidate c's
+    labels are ``label_values[label_starts[c]:label_starts[c + 1]]``).
+
+    Returns the smoothed windows end to end (float32) and each window's background.
+    """
+    count = box_x0.size
+    v = np.empty(gray.size, np.float32)
+    local = np.empty(count)
+    pos = 0
+    for c in range(count):
+        h, w = box_h[c], box_w[c]
+        roi = gray[pos : pos + h * w].reshape(h, w)
+        smooth = v[pos : pos + h * w].reshape(h, w)
+        gaussian5(roi, taps, smooth)
+        labels = label_values[label_starts[c] : label_starts[c + 1]]
+        local[c] = window_background_and_mask(
+            roi, smooth, label_img, labels, k, ox, oy, box_x0[c], box_y0[c], reach, fallback
+        )
+        pos += h * w
+    return v, local
+
+
+@njit(cache=True)
+def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w, step):
+    """Rim crossings of every row of every candidate window, laid end to end in ``v``
+    (float32, window after window, row after row).
+
+    Each row kept (contrast over the window's local background at least
+    ``min_contrast`` and 30 % of the window's peak contrast) is cut at half its
+    height: its first and last pixel at or above it, interpolated to sub-pixel
+    towards the neighbour below; ends at the window's edge or the frame's border
+    are dropped. Returns the window peaks, then per point (left before right, in
+    row order): x, y, rim blur σ (a blurred step's height over ±``step`` px divided
+    by its slope·√2π) and the candidate it belongs to.
+    """
+    count = box_x0.size
+    total_rows = 0
+    for c in range(count):
+        total_rows += box_h[c]
+    peaks = np.zeros(count, np.float32)
+    xs = np.empty(2 * total_rows, np.float64)
+    ys = np.empty(2 * total_rows, np.float64)
+    blur = np.empty(2 * total_rows, np.float32)
+    group = np.empty(2 * total_rows, np.intp)
+    sqrt_2pi = F32(math.sqrt(2.0 * math.pi))
+    half, share = F32(0.5), F32(0.3)
+    tiny, small = F32(1e-6), F32(1e-3)
+    # The levels are never negative, so their float32 bits order as int32 do: the
+    # row maxima are taken on the bits, which vectorises (a float max does not).
+    bits = v.view(np.int32)
+    rowmax = np.empty(total_rows, np.int32)
+    n = 0
+    pos = 0
+    first_row = 0
+    for c in range(count):
+        wd, ht = box_w[c], box_h[c]
+        local = F32(box_local[c])
+        for row in range(ht):
+            lo = pos + row * wd
+            m = bits[lo]
+            for i in range(lo, lo + wd):
+                m = max(m, bits[i])
+            rowmax[first_row + row] = m
+        maxima = rowmax[first_row : first_row + ht].view(np.float32)
+        peak = maxima.max() if ht else F32(-np.inf)
+        peaks[c] = peak
+        floor_c = max(F32(min_contrast), share * (peak - local))
+        for row in range(ht):
+            lo = pos + row * wd
+            hi = lo + wd - 1
+            rowmax_f = maxima[row]
+            contrast = rowmax_f - local
+            if not contrast >= floor_c:
+                continue
+            t = local + half * contrast
+            first = lo
+            while v[first] < t:
+                first += 1
+            last = hi
+            while v[last] < t:
+                last -= 1
+            for side in range(2):
+                if side == 0:
+                    if not (first > lo and box_x0[c] + (first - 1 - lo) > 0):
+                        continue
+                    below, out = first - 1, -1
+                else:
+                    if not (last < hi and box_x0[c] + (last + 1 - lo) < frame_w - 1):
+                        continue
+                    below, out = last + 1, 1
+                dark, lit = v[below], v[below - out]
+                rise = max(lit - dark, tiny)
+                frac = min(max((t - dark) / rise, F32(0.0)), F32(1.0))
+                xs[n] = below - lo + box_x0[c] - out * np.float64(frac)
+                ys[n] = box_y0[c] + row
+                a, b = below - out * (step + 1), below + out * step
+                inner = local if (a < lo or a > hi) else v[a]
+                outer = local if (b < lo or b > hi) else v[b]
+                blur[n] = (inner - outer) / (max(rise, small) * sqrt_2pi)
+                group[n] = c
+                n += 1
+        pos += wd * ht
+        first_row += ht
+    # Copies: contiguous arrays, so callers from Python and from other kernels share one compile.
+    return peaks, xs[:n].copy(), ys[:n].copy(), blur[:n].copy(), group[:n].copy()
+
+
+@njit(cache=True)
+def _kth_in_place(values, k):
+    """The k-th smallest (from 0) of ``values`` by quickselect, reordering them: the
+    element ``np.sort(values)[k]`` (compiles far faster than a sort)."""
+    lo, hi = 0, values.size - 1
+    while lo < hi:
+        pivot = values[(lo + hi) // 2]
+        i, j = lo, hi
+        while i <= j:
+            while values[i] < pivot:
+                i += 1
+            while values[j] > pivot:
+                j -= 1
+            if i <= j:
+                values[i], values[j] = values[j], values[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return values[k]
+
+
+@njit(cache=True)
+def _tukey_median(values, lo, hi):
+    """The upper median (element n // 2 of the sorted values) of values[lo:hi]."""
+    return _kth_in_place(values[lo:hi].copy(), (hi - lo) // 2)
+
+
+@njit(cache=True)
+def fit_circles_grouped(xs, ys, group, count, iterations):
+    """Robust circles through ``count`` groups of points sorted by group (see
+    :func:`detection.detectors.circles.fit_circles`): Kåsa about each group's
+    centroid, then up to ``iterations`` IRLS Gauss–Newton steps on the geometric
+    distance with Tukey weights, taken for all groups unless every outline is
+    clean (under 3 % of points off by more than max(1 px, 3 % of r)).
+
+    Returns (count × 6) rows cx, cy, r, rms, inlier share, points; and whether
+    each group has a fit.
+    """
+    out = np.zeros((count, 6))
+    has = np.zeros(count, np.bool_)
+    npts = xs.size
+    if npts == 0:
+        return out, has
+    starts = np.zeros(count + 1, np.intp)
+    for i in range(npts):
+        starts[group[i] + 1] += 1
+    for k in range(count):
+        starts[k + 1] += starts[k]
+    mx = np.zeros(count)
+    my = np.zeros(count)
+    ok = np.zeros(count, np.bool_)
+    ax = np.zeros(count)
+    ay = np.zeros(count)
+    r = np.ones(count)
+    px = np.empty(npts)
+    py = np.empty(npts)
+    for k in range(count):
+        lo, hi = starts[k], starts[k + 1]
+        size = hi - lo
+        sx = 0.0
+        sy = 0.0
+        for i in range(lo, hi):
+            sx += xs[i]
+            sy += ys[i]
+        safe = max(size, 1)
+        mx[k], my[k] = sx / safe, sy / safe
+        sxx = sxy = syy = sxz = syz = sz = 0.0
+        for i in range(lo, hi):
+            x = xs[i] - mx[k]
+            y = ys[i] - my[k]
+            px[i], py[i] = x, y
+            z = x * x + y * y
+            sxx += x * x
+            sxy += x * y
+            syy += y * y
+            sxz += x * z
+            syz += y * z
+            sz += z
+        det = sxx * syy - sxy * sxy
+        good = size >= 5 and abs(det) >= 1e-12
+        inv = 0.5 / (det if good else 1.0)
+        ax[k] = (syy * sxz - sxy * syz) * inv
+        ay[k] = (sxx * syz - sxy * sxz) * inv
+        r2 = sz / safe + (ax[k] * ax[k] + ay[k] * ay[k])
+        good = good and np.isfinite(r2) and r2 > 0
+        ok[k] = good
+        r[k] = math.sqrt(r2) if good else 1.0
+    res = np.empty(npts)
+    absres = np.empty(npts)
+    dist = np.empty(npts)
+    for it in range(iterations):
+        for k in range(count):
+            for i in range(starts[k], starts[k + 1]):
+                ox, oy = px[i] - ax[k], py[i] - ay[k]
+                d = math.sqrt(ox * ox + oy * oy) + 1e-9
+                dist[i] = d
+                res[i] = d - r[k]
+                absres[i] = abs(res[i])
+        if it == 0:
+            clean = True
+            for k in range(count):
+                if not ok[k]:
+                    continue
+                tol = max(1.0, 0.03 * r[k])
+                off = 0
+                for i in range(starts[k], starts[k + 1]):
+                    if absres[i] > tol:
+                        off += 1
+                if off > 0.03 * (starts[k + 1] - starts[k]):
+                    clean = False
+            if clean:
+                break
+        largest = 0.0
+        for k in range(count):
+            lo, hi = starts[k], starts[k + 1]
+            if hi == lo:
+                continue
+            c = 4.685 * max(0.5, 1.4826 * _tukey_median(absres, lo, hi))
+            a00 = a01 = a11 = a02 = a12 = a22 = b0 = b1 = b2 = 0.0
+            for i in range(lo, hi):
+                if not absres[i] < c:
+                    continue
+                u = res[i] / c
+                wt = (1.0 - u * u) ** 2
+                jx = (px[i] - ax[k]) / -dist[i]
+                jy = (py[i] - ay[k]) / -dist[i]
+                a00 += wt * jx * jx
+                a01 += wt * jx * jy
+                a11 += wt * jy * jy
+                a02 += wt * jx
+                a12 += wt * jy
+                a22 += wt
+                b0 += wt * jx * res[i]
+                b1 += wt * jy * res[i]
+                b2 += wt * res[i]
+            # [[a00, a01, -a02], [a01, a11, -a12], [-a02, -a12, a22]] @ step = (-b0, -b1, b2)
+            a, b, cc, d, e, f = a00, a01, -a02, a11, -a12, a22
+            v0, v1, v2 = -b0, -b1, b2
+            adj00, adj01, adj02 = d * f - e * e, cc * e - b * f, b * e - cc * d
+            adj11, adj12, adj22 = a * f - cc * cc, b * cc - a * e, a * d - b * b
+            det = a * adj00 + b * adj01 + cc * adj02
+            if not (ok[k] and abs(det) >= 1e-12):
+                continue
+            inv = 1.0 / det
+            sx = (adj00 * v0 + adj01 * v1 + adj02 * v2) * inv
+            sy = (adj01 * v0 + adj11 * v1 + adj12 * v2) * inv
+            sr = (adj02 * v0 + adj12 * v1 + adj22 * v2) * inv
+            ax[k] += sx
+            ay[k] += sy
+            r[k] += sr
+            if not (np.isfinite(r[k]) and r[k] > 0):
+                ok[k] = False
+                r[k] = 1.0
+            largest = max(largest, abs(sx), abs(sy), abs(sr))
+        if largest < 1e-3:
+            break
+    for k in range(count):
+        lo, hi = starts[k], starts[k + 1]
+        if not ok[k]:
+            continue
+        tol = max(1.5, 0.06 * r[k])
+        n_in = 0
+        sq = 0.0
+        for i in range(lo, hi):
+            ox, oy = px[i] - ax[k], py[i] - ay[k]
+            e = math.sqrt(ox * ox + oy * oy) - r[k]
+            if abs(e) < tol:
+                n_in += 1
+                sq += e * e
+        if n_in == 0:
+            continue
+        has[k] = True
+        out[k, 0] = ax[k] + mx[k]
+        out[k, 1] = ay[k] + my[k]
+        out[k, 2] = r[k]
+        out[k, 3] = math.sqrt(sq / n_in)
+        out[k, 4] = n_in / (hi - lo)
+        out[k, 5] = hi - lo
+    return out, has
+
+
+@njit(cache=True)
+def rim_blur_and_extent(xs, ys, blur, group, count, fits, has):
+    """Per candidate (points sorted by candidate): the upper median rim blur of its
+    points where the rim crosses the row at under 45° from square (|x − cx| ≥ 0.7 r
+    on its fit, which stretches the blur under √2; all its points if none does, or
+    without a fit), and its points' extent. Rows: σ, x_min, y_min, x_max, y_max, n.
+
+    ``fits`` and ``has`` are :func:`fit_circles_grouped`'s output."""
+    out = np.zeros((count, 6))
+    out[:, 0] = np.inf
+    starts = np.zeros(count + 1, np.intp)
+    for i in range(xs.size):
+        starts[group[i] + 1] += 1
+    for k in range(count):
+        starts[k + 1] += starts[k]
+    for k in range(count):
+        lo, hi = starts[k], starts[k + 1]
+        if hi == lo:
+            continue
+        cx, r = (fits[k, 0], fits[k, 2]) if has[k] else (0.0, 0.0)
+        chosen = np.empty(hi - lo, np.float32)
+        n = 0
+        for i in range(lo, hi):
+            if not (r > 0 and abs(xs[i] - cx) < 0.7 * r):
+                chosen[n] = blur[i]
+                n += 1
+        if n == 0:
+            chosen[:] = blur[lo:hi]
+            n = hi - lo
+        out[k, 0] = _kth_in_place(chosen[:n], n // 2)
+        x_min = x_max = xs[lo]
+        y_min = y_max = ys[lo]
+        for i in range(lo, hi):
+            x_min, x_max = min(x_min, xs[i]), max(x_max, xs[i])
+            y_min, y_max = min(y_min, ys[i]), max(y_max, ys[i])
+        out[k, 1], out[k, 2], out[k, 3], out[k, 4] = x_min, y_min, x_max, y_max
+        out[k, 5] = hi - lo
+    return out
+
+
+@njit(cache=True)
+def own_mask(label_img, labels, k, ox, oy, x0, y0, x1, y1):
+    """A candidate's own pixels in the frame window [x0, x1) × [y0, y1), as 0/1 (its
+    ``labels`` on ``label_img``, ``k`` frame px per label pixel, top-left at (ox, oy))."""
+    lh, lw = label_img.shape
+    kox, koy = ox // k, oy // k
+    out = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    # One frame row per label row, copied to the k frame rows it covers.
+    row = np.zeros(x1 - x0, np.uint8)
+    for ly in range(y0 // k, -(-y1 // k)):
+        iy = ly - koy
+        if iy < 0 or iy >= lh:
+            continue
+        any_own = False
+        for lx in range(x0 // k, -(-x1 // k)):
+            ix = lx - kox
+            own = 0
+            if 0 <= ix < lw:
+                v = label_img[iy, ix]
+                for q in range(labels.size):
+                    if v == labels[q]:
+                        own = 1
+                        any_own = True
+                        break
+            for x in range(max(lx * k, x0) - x0, min((lx + 1) * k, x1) - x0):
+                row[x] = own
+        if any_own:
+            for y in range(max(ly * k, y0) - y0, min((ly + 1) * k, y1) - y0):
+                out[y, :] = row
+    return out
+
+
+@njit(cache=True)
+def share_beyond(label_img, labels, k, ox, oy, x0, y0, x1, y1, cx, cy, reach):
+    """Share of a candidate's own pixels in the frame window [x0, x1) × [y0, y1)
+    (label pixels scaled up by ``k``) farther than ``reach`` from (cx, cy); 1 without any."""
+    lh, lw = label_img.shape
+    kox, koy = ox // k, oy // k
+    nl = labels.size
+    inside = 0
+    far = 0
+    for y in range(y0, y1):
+        iy = y // k - koy
+        if iy < 0 or iy >= lh:
+            continue
+        for x in range(x0, x1):
+            ix = x // k - kox
+            if ix < 0 or ix >= lw:
+                continue
+            v = label_img[iy, ix]
+            own = False
+            for q in range(nl):
+                if v == labels[q]:
+                    own = True
+                    break
+            if own:
+                inside += 1
+                if math.hypot(x - cx, y - cy) > reach:
+                    far += 1
+    if inside == 0:
+        return 1.0
+    return far / inside
+
+
+@njit(cache=True)
+def ellipse_amplitude(xs, ys, cx, cy, r):
+    """Amplitude of the ``A·cos 2θ + B·sin 2θ`` part of the points' residuals about
+    the circle (half the difference of an ellipse's axes), by least squares; NaN
+    when the 2×2 normal equations are singular."""
+    cc = cs = ss = bc = bs = 0.0
+    for i in range(xs.size):
+        dx, dy = xs[i] - cx, ys[i] - cy
+        rho2 = dx * dx + dy * dy + 1e-12
+        res = math.sqrt(rho2) - r
+        c2 = (dx * dx - dy * dy) / rho2
+        s2 = 2.0 * dx * dy / rho2
+        cc += c2 * c2
+        cs += c2 * s2
+        ss += s2 * s2
+        bc += c2 * res
+        bs += s2 * res
+    det = cc * ss - cs * cs
+    if not abs(det) > 1e-12:
+        return np.nan
+    return math.hypot((ss * bc - cs * bs) / det, (cc * bs - cs * bc) / det)
+
+
+@njit(cache=True)
+def side_straightness(xs, ys, cx, cy, r):
+    """Per side of the circle (left, right): the inliers' count, the RMS distance
+    of their best line x = slope·y + intercept, and their RMS residual on the circle."""
+    tol = max(1.5, 0.06 * r)
+    m = np.zeros((2, 7))
+    for i in range(xs.size):
+        dx, dy = xs[i] - cx, ys[i] - cy
+        res = math.sqrt(dx * dx + dy * dy) - r
+        if not abs(res) < tol:
+            continue
+        s = 1 if dx >= 0 else 0
+        m[s, 0] += 1.0
+        m[s, 1] += dx
+        m[s, 2] += dy
+        m[s, 3] += dx * dx
+        m[s, 4] += dx * dy
+        m[s, 5] += dy * dy
+        m[s, 6] += res * res
+    out = np.zeros((2, 3))
+    for s in range(2):
+        n = m[s, 0]
+        out[s, 0] = n
+        if n < 1:
+            continue
+        mx, my = m[s, 1] / n, m[s, 2] / n
+        var_y, cov = m[s, 5] / n - my * my, m[s, 4] / n - mx * my
+        line = m[s, 3] / n - mx * mx - (cov * cov / var_y if var_y > 0 else 0.0)
+        out[s, 1] = math.sqrt(max(line, 0.0))
+        out[s, 2] = math.sqrt(m[s, 6] / n)
+    return out
+
+
+@njit(cache=True)
+def disk_area_rows(cx, cy, r, w, h):
+    """Area of the disk inside the frame [0, w) × [0, h), summed row by row."""
+    total = 0.0
+    for y in range(max(0, int(cy - r)), min(h, int(cy + r) + 1)):
+        yc = y + 0.5
+        half = math.sqrt(max(r * r - (yc - cy) ** 2, 0.0))
+        total += max(min(cx + half, w) - max(cx - half, 0.0), 0.0)
+    return total
+
+
+@njit("int64(uint8[:, :], int64)", cache=True)  # one compile for every layout
+def kth_smallest_u8(values, k):
+    """The ``k``-th smallest (from 0) of a 2-D 8-bit array of any layout, by counting:
+    what ``np.partition(values.ravel(), k)[k]`` gives, without the copy."""
+    counts = np.zeros(256, np.int64)
+    h, w = values.shape
+    for y in range(h):
+        for x in range(w):
+            counts[values[y, x]] += 1
+    seen = 0
+    for level in range(256):
+        seen += counts[level]
+        if seen > k:
+            return level
+    return 255
+
+
+@njit(cache=True)
+def neighbour_difference_median(gray, row_step):
+    """The median absolute difference of horizontal neighbours on every
+    ``row_step``-th row of an 8-bit image (the first level whose cumulative count
+    reaches half the differences)."""
+    counts = np.zeros(256, np.int64)
+    h, w = gray.shape
+    for y in range(0, h, row_step):
+        for x in range(w - 1):
+            a, b = np.int64(gray[y, x + 1]), np.int64(gray[y, x])
+            counts[abs(a - b)] += 1
+    total = 0
+    for level in range(256):
+        total += counts[level]
+    seen = 0
+    for level in range(256):
+        seen += counts[level]
+        if seen >= total / 2.0:
+            return level
+    return 256
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel the detector calls, with
+    the argument types it calls them with, on tiny inputs: so the first frame a
+    process times does not pay for it."""
+    ints = np.array([1, 1, 8, 8], np.intp)
+    x0, y0, w, h = (ints[i : i + 1].copy() for i in range(4))
+    labels_img = np.ones((4, 4), np.int32)
+    labels = np.ones(1, np.int32)
+    taps = np.array([0.1, 0.2, 0.4, 0.2, 0.1], np.float32)
+    v, local = smooth_and_mask_windows(
+        np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps
+    )
+    peaks, xs, ys, blur, group = rim_points(v, x0, y0, w, h, local, 18.0, 32, 4)
+    fits, has = fit_circles_grouped(xs, ys, group, 1, 1)
+    rim_blur_and_extent(xs, ys, blur, group, 1, fits, has)
+    own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)
+    share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)
+    points = np.zeros(3)
+    ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
+    side_straightness(points, points, 0.0, 0.0, 1.0)
+    disk_area_rows(4.0, 4.0, 2.0, 8, 8)
+    kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
+    neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
+    component_stats(np.zeros((2, 2), np.int32), 1)
+
+
+@njit(cache=True)
+def component_stats(labels, count):
+    """Per label 0 … count - 1 of a label image: left, top, width, height and area, as
+    ``cv2.connectedComponentsWithStats`` reports them (whose stats pass costs
+    several times its labelling on the small masks of a split); a label without
+    pixels (a mask with no background) gets zeros."""
+    h, w = labels.shape
+    stats = np.zeros((count, 5), np.int32)
+    x_lo = np.full(count, w, np.int32)
+    y_lo = np.full(count, h, np.int32)
+    x_hi = np.full(count, -1, np.int32)
+    y_hi = np.full(count, -1, np.int32)
+    for y in range(h):
+        for x in range(w):
+            q = labels[y, x]
+            stats[q, 4] += 1
+            if x < x_lo[q]:
+                x_lo[q] = x
+            if x > x_hi[q]:
+                x_hi[q] = x
+            if y < y_lo[q]:
+                y_lo[q] = y
+            y_hi[q] = y
+    for q in range(count):
+        if stats[q, 4]:
+            stats[q, 0], stats[q, 1] = x_lo[q], y_lo[q]
+            stats[q, 2], stats[q, 3] = x_hi[q] - x_lo[q] + 1, y_hi[q] - y_lo[q] + 1
+    return stats

@@ -1,0 +1,233 @@
+"""Compiled (numba, nopython) kernels of the stripe reading (:mod:`detection.fingerprint`).
+
+Why compiled: a node's row profile is a few dozen to a few hundred values, and on
+the target machines each NumPy call costs one to a few microseconds whatever its
+size, so reading a fingerprint was dozens of calls' overhead, not arithmetic.
+Each kernel here is one stage of the reading as one call: the row profile, its
+levels and quadratic detrend, the harmonic-weighted periodogram peak (the FFT
+itself stays in NumPy), the least-squares 3-harmonic refinement (every grid
+frequency's 9×9 normal equations solved in place) and the duty / squareness
+counts. The maths and thresholds are those of the NumPy code they replace (kept
+as references in ``detection/tests/numpy_reference.py`` and compared in
+``detection/tests/test_kernels.py``). ``cache=True`` keeps the compiled code on
+disk, so only the first run compiles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit("float64[:](uint8[:, :], int64, int64, int64, float64, float64, float64, float64)", cache=True)
+def chord_means(region, r0, c0, w, cx, cy, radius, width_share):
+    """Mean of the central ``width_share`` of each chord of the circle over the rows
+    of ``region`` (the frame's rows from ``r0``, columns from ``c0``; wide enough for
+    every chord), skipping rows whose clipped chord is under 2 px."""
+    rows = region.shape[0]
+    out = np.empty(rows)
+    n = 0
+    for i in range(rows):
+        y = r0 + i
+        half = width_share * math.sqrt(max(radius * radius - (y - cy) ** 2, 0.0))
+        left = int(min(max(math.floor(cx - half), 0.0), w))
+        right = int(min(max(math.ceil(cx + half) + 1.0, 0.0), w))
+        if right - left < 2:
+            continue
+        total = 0
+        for x in range(left - c0, right - c0):
+            total += region[i, x]
+        out[n] = total / (right - left)
+        n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def levels_and_detrended(prof, lo_index, hi_index, basis):
+    """The profile's low and high levels (its sorted values at ``lo_index`` and
+    ``hi_index``) and the profile less its projection on ``basis`` (n × 3,
+    orthonormal: a quadratic baseline)."""
+    srt = np.sort(prof)
+    n = prof.size
+    coef = np.zeros(3)
+    for j in range(3):
+        for i in range(n):
+            coef[j] += basis[i, j] * prof[i]
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = prof[i] - (basis[i, 0] * coef[0] + basis[i, 1] * coef[1] + basis[i, 2] * coef[2])
+    return srt[lo_index], srt[hi_index], y
+
+
+@njit(cache=True)
+def harmonic_peak(spectrum, n, size):
+    """The frequency (cycles per row) of the peak of the harmonic-weighted
+    periodogram (bin k's power + 1/2 of bin 2k's + 1/3 of bin 3k's) over 1/n … 0.45
+    cycles per row, refined by a parabola through the peak bin of the plain power;
+    -1 when fewer than 3 bins are in that range.
+
+    ``spectrum`` is the rFFT of the profile (``n`` values) zero-padded to ``size``.
+    """
+    m = spectrum.size
+    power = np.empty(m)
+    for k in range(m):
+        z = spectrum[k]
+        power[k] = (z.real * z.real + z.imag * z.imag) / n
+    lowest = 1.0 / n
+    best = -1
+    best_value = -np.inf
+    usable = 0
+    for k in range(m):
+        f = k / size
+        if not (f >= lowest and f <= 0.45):
+            continue
+        usable += 1
+        value = power[k]
+        if 2 * k < m:
+            value += 0.5 * power[2 * k]
+        if 3 * k < m:
+            value += (1.0 / 3.0) * power[3 * k]
+        if value > best_value:
+            best_value, best = value, k
+    if usable < 3:
+        return -1.0
+    f = best / size
+    if 0 < best < m - 1:
+        a, b, c = power[best - 1], power[best], power[best + 1]
+        denom = a - 2 * b + c
+        if denom < 0:
+            f += min(1.0, max(-1.0, 0.5 * (a - c) / denom)) * (1.0 / size)
+    return f
+
+
+@njit(cache=True)
+def _solve_in_place(a, b):
+    """``a @ x = b`` by Gaussian elimination with partial pivoting (``a``, ``b`` overwritten)."""
+    m = b.size
+    for col in range(m):
+        pivot = col
+        for row in range(col + 1, m):
+            if abs(a[row, col]) > abs(a[pivot, col]):
+                pivot = row
+        if pivot != col:
+            for j in range(m):
+                a[col, j], a[pivot, j] = a[pivot, j], a[col, j]
+            b[col], b[pivot] = b[pivot], b[col]
+        for row in range(col + 1, m):
+            factor = a[row, col] / a[col, col]
+            if factor != 0.0:
+                for j in range(col, m):
+                    a[row, j] -= factor * a[col, j]
+                b[row] -= factor * b[col]
+    for col in range(m - 1, -1, -1):
+        s = b[col]
+        for j in range(col + 1, m):
+            s -= a[col, j] * b[j]
+        b[col] = s / a[col, col]
+    return b
+
+
+@njit(cache=True)
+def explained_variance(y, basis, freqs):
+    """Variance of ``y`` that the quadratic ``basis`` (n × 3) plus a 3-harmonic series
+    explains, for each frequency of ``freqs`` (cycles per row), by the normal
+    equations with a 1e-9 ridge (harmonics at or above the Nyquist limit left out)."""
+    n = y.size
+    out = np.empty(freqs.size)
+    a = np.empty((9, n))
+    normal = np.empty((9, 9))
+    aty = np.empty(9)
+    for q in range(freqs.size):
+        f = freqs[q]
+        for i in range(n):
+            a[0, i], a[1, i], a[2, i] = basis[i, 0], basis[i, 1], basis[i, 2]
+            phase = (2 * np.pi) * f * i
+            c1, s1 = math.cos(phase), math.sin(phase)
+            c2, s2 = c1 * c1 - s1 * s1, 2.0 * c1 * s1
+            a[3, i], a[6, i] = c1, s1
+            a[4, i], a[7, i] = c2, s2
+            a[5, i], a[8, i] = c2 * c1 - s2 * s1, s2 * c1 + c2 * s1
+        for k, cos_row, sin_row in ((2, 4, 7), (3, 5, 8)):
+            if k * f >= 0.5:
+                a[cos_row, :] = 0.0
+                a[sin_row, :] = 0.0
+        for r in range(9):
+            s = 0.0
+            for i in range(n):
+                s += a[r, i] * y[i]
+            aty[r] = s
+            for c in range(r, 9):
+                s = 0.0
+                for i in range(n):
+                    s += a[r, i] * a[c, i]
+                normal[r, c] = s
+                normal[c, r] = s
+            normal[r, r] += 1e-9
+        coef = _solve_in_place(normal, aty.copy())
+        total = 0.0
+        for r in range(9):
+            total += coef[r] * aty[r]
+        out[q] = total
+    return out
+
+
+@njit(cache=True)
+def refine_frequency(y, basis, f, offsets):
+    """The frequency on the grid ``f · offsets`` (refined by a parabola between grid
+    points) whose 3-harmonic series explains most of ``y``, the variance it explains,
+    the most half of any grid frequency explains (for the subharmonic check) and
+    ``y``'s total variance."""
+    steps = offsets.size
+    freqs = np.empty(2 * steps)
+    for i in range(steps):
+        freqs[i] = f * offsets[i]
+        freqs[steps + i] = 0.5 * freqs[i]
+    explained = explained_variance(y, basis, freqs)
+    half = explained[steps:].max()
+    best = 0
+    for i in range(1, steps):
+        if explained[i] > explained[best]:
+            best = i
+    total = 0.0
+    for i in range(y.size):
+        total += y[i] * y[i]
+    if 0 < best < steps - 1:
+        lo, mid, hi = explained[best - 1], explained[best], explained[best + 1]
+        curve = lo - 2 * mid + hi
+        if curve < 0:
+            shift = 0.5 * (lo - hi) / curve
+            return freqs[best] + shift * (freqs[1] - freqs[0]), mid - 0.25 * (lo - hi) * shift, half, total
+    return freqs[best], explained[best], half, total
+
+
+@njit(cache=True)
+def duty_and_squareness(prof, span, lo, hi):
+    """Share of the first ``span`` rows above the middle of lo … hi, and share of all
+    rows in the profile's bottom or top fifth of that range."""
+    mid = 0.5 * (lo + hi)
+    above = 0
+    for i in range(min(span, prof.size)):
+        if prof[i] > mid:
+            above += 1
+    scale = max(hi - lo, 1e-6)
+    square = 0
+    for i in range(prof.size):
+        z = (prof[i] - lo) / scale
+        if z < 0.2 or z > 0.8:
+            square += 1
+    return above / min(span, prof.size), square / prof.size
+
+
+def warm_up(basis: np.ndarray) -> None:
+    """Compile (or load from the on-disk cache) every kernel of the reading, with the
+    argument types it calls them with (``basis``: a baseline as
+    :func:`detection.fingerprint._baseline` makes it), on tiny inputs."""
+    n = basis.shape[0]
+    prof = chord_means(np.zeros((n, 4), np.uint8), 0, 0, 4, 2.0, 2.0, float(n), 0.6)
+    prof = np.arange(float(n))
+    lo, hi, y = levels_and_detrended(prof, 0, n - 1, basis)
+    harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n)
+    refine_frequency(y, basis, 0.1, np.ones(5))
+    duty_and_squareness(prof, 2, lo, hi)

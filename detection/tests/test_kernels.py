@@ -1,0 +1,357 @@
+"""The compiled kernels against the NumPy code they replaced (``numpy_reference``),
+on random inputs and the edge cases the detector meets: empty and dim rows, a
+node cut by the frame's edge, saturated rows, degenerate point sets."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from detection.detectors import kernels
+from detection.detectors.blob import RIM_TAPS
+from detection.fingerprint import REFINE_OFFSETS, _baseline, row_profile
+from detection.fingerprint_kernels import (
+    duty_and_squareness,
+    explained_variance,
+    harmonic_peak,
+    levels_and_detrended,
+    refine_frequency,
+)
+from detection.tests import numpy_reference as ref
+
+
+def _window(rng, h, w, cx, cy, r, level=120.0, background=30.0, saturate=False, stripes=False):
+    """A node's smoothed window (float32): a soft-edged disk, optional stripes and clipping."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    d = np.hypot(xx - cx, yy - cy) - r
+    disk = 1.0 / (1.0 + np.exp(d / 0.8))
+    if stripes:
+        disk *= (np.sin(yy / 2.3) > -0.2).astype(float) * 0.9 + 0.1
+    img = background + level * disk + rng.normal(0, 1.5, (h, w))
+    if saturate:
+        img = np.minimum(img, background + 0.6 * level)
+    return img.astype(np.float32)
+
+
+def _windows(rng, frame_w):
+    """Windows of several candidates: plain, striped, saturated, cut by the frame's
+    left and right edges, flat (no lit rows), with empty rows (below contrast)."""
+    cases = [
+        dict(x0=40, y0=30, h=30, w=32, cx=16, cy=15, r=10),
+        dict(x0=100, y0=10, h=44, w=40, cx=20, cy=22, r=16, stripes=True),
+        dict(x0=200, y0=60, h=26, w=26, cx=13, cy=13, r=9, saturate=True),
+        dict(x0=0, y0=80, h=30, w=20, cx=4, cy=15, r=11),  # cut by the left edge
+        dict(x0=frame_w - 18, y0=5, h=30, w=18, cx=14, cy=15, r=11),  # cut by the right edge
+        dict(x0=300, y0=100, h=12, w=12, cx=6, cy=6, r=0.0, level=0.0),  # flat: nothing lit
+        dict(x0=400, y0=120, h=40, w=30, cx=15, cy=10, r=8),  # lower rows empty
+    ]
+    flats, boxes = [], []
+    for c in cases:
+        win = _window(
+            rng,
+            c["h"],
+            c["w"],
+            c["cx"],
+            c["cy"],
+            c["r"],
+            level=c.get("level", 120.0),
+            saturate=c.get("saturate", False),
+            stripes=c.get("stripes", False),
+        )
+        local = float(np.quantile(win, 0.1))
+        flats.append(win.ravel())
+        boxes.append((c["x0"], c["y0"], c["w"], c["h"], local))
+    return flats, boxes
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_rim_points_match_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    frame_w = 640
+    flats, boxes = _windows(rng, frame_w)
+    want = ref.rim_points_reference(flats, boxes, 18.0, frame_w, 4)
+    box = np.ascontiguousarray(np.array([b[:4] for b in boxes], np.intp).T)  # as the detector passes them
+    local = np.array([b[4] for b in boxes])
+    got = kernels.rim_points(np.concatenate(flats), box[0], box[1], box[2], box[3], local, 18.0, frame_w, 4)
+    peaks, xs, ys, blur, group = got
+    assert xs.size > 50
+    np.testing.assert_array_equal(peaks, want[0])
+    np.testing.assert_array_equal(group, want[4])
+    np.testing.assert_array_equal(ys, want[2])
+    np.testing.assert_allclose(xs, want[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(blur, want[3], rtol=1e-6)
+    # Nothing on the frame's border, nothing from the flat window (index 5).
+    assert xs.min() > 0 and xs.max() < frame_w - 1
+    assert 5 not in set(group.tolist())
+
+
+def test_rim_points_of_no_rows_are_empty():
+    empty = np.empty(0, np.intp)
+    peaks, xs, ys, blur, group = kernels.rim_points(
+        np.empty(0, np.float32), empty, empty, empty, empty, np.empty(0), 18.0, 640, 4
+    )
+    assert peaks.size == xs.size == ys.size == blur.size == group.size == 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_mask_and_background_match_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    k = [1, 2, 4][seed % 3]
+    labels_img = rng.integers(0, 4, (30, 40)).astype(np.int32)
+    labels = np.array([1, 3] if seed % 2 else [2], np.int32)
+    ox, oy = (8, 4) if k == 1 else (0, 0)  # a split's sub-image sits inside the frame
+    x0, y0 = int(rng.integers(0, 20)) * 1 + 3, int(rng.integers(0, 12)) + 1
+    hh, ww = int(rng.integers(1, 30)), int(rng.integers(1, 40))
+    roi = rng.integers(0, 256, (hh, ww)).astype(np.uint8)
+    smooth = rng.normal(100, 10, (hh, ww)).astype(np.float32)
+    fallback = 17.0
+    want_local = ref.window_background_reference(roi, fallback)
+    want = smooth.copy()
+    mask = ref.own_mask_reference(labels_img, labels, k, ox, oy, x0, y0, x0 + ww, y0 + hh, 4)
+    np.copyto(want, np.float32(want_local), where=mask == 0)
+    got_local = kernels.window_background_and_mask(roi, smooth, labels_img, labels, k, ox, oy, x0, y0, 4, fallback)
+    assert got_local == want_local
+    np.testing.assert_array_equal(smooth, want)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_share_beyond_matches_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    k = [1, 2, 4][seed % 3]
+    labels_img = (rng.random((30, 40)) < 0.3).astype(np.int32) * 2
+    ox, oy = (5, 7) if k == 1 else (0, 0)
+    x0, y0 = 6, 9
+    x1, y1 = x0 + int(rng.integers(1, 60)), y0 + int(rng.integers(1, 40))
+    cx, cy, reach = x0 + 10.0, y0 + 8.0, float(rng.uniform(2, 20))
+    ys, xs = np.nonzero(ref.own_mask_reference(labels_img, np.array([2]), k, ox, oy, x0, y0, x1, y1))
+    want = 1.0 if xs.size == 0 else float(np.mean(np.hypot(xs + x0 - cx, ys + y0 - cy) > reach))
+    got = kernels.share_beyond(labels_img, np.array([2], np.int32), k, ox, oy, x0, y0, x1, y1, cx, cy, reach)
+    assert got == pytest.approx(want, abs=1e-12)
+
+
+def _point_groups(rng):
+    """Groups of rim points: clean circles, arcs with outliers, too few points,
+    an empty group, collinear points (a singular fit)."""
+    xs, ys, group = [], [], []
+    specs = [
+        ("circle", 40, 30.0, 20.0, 12.0),
+        ("arc", 30, 100.0, 50.0, 25.0),
+        ("few", 4, 10.0, 10.0, 5.0),
+        ("empty", 0, 0.0, 0.0, 0.0),
+        ("line", 12, 0.0, 0.0, 0.0),
+        ("outliers", 50, 200.0, 80.0, 18.0),
+    ]
+    for k, (kind, n, cx, cy, r) in enumerate(specs):
+        if kind == "line":
+            x = np.arange(n, dtype=float)  # integers: the singular system is exactly so
+            y = 2 * x + 1
+        else:
+            t = rng.uniform(0, np.pi if kind == "arc" else 2 * np.pi, n)
+            x, y = cx + r * np.cos(t) + rng.normal(0, 0.2, n), cy + r * np.sin(t) + rng.normal(0, 0.2, n)
+            if kind == "outliers":
+                x[: n // 6] += rng.uniform(3, 8, n // 6)
+        xs.append(x)
+        ys.append(y)
+        group.append(np.full(n, k, np.intp))
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(group), len(specs)
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("clean_only", [False, True])
+def test_circle_fits_match_the_numpy_reference(seed, clean_only):
+    rng = np.random.default_rng(seed)
+    xs, ys, group, count = _point_groups(rng)
+    if clean_only:  # every outline clean: the algebraic fit stands
+        keep = group == 0
+        xs, ys, group, count = xs[keep], ys[keep], group[keep], 1
+    want = ref.fit_circles_reference(xs, ys, group, count)
+    rows, has = kernels.fit_circles_grouped(xs, ys, group, count, 1)
+    assert has.tolist() == [f is not None for f in want]
+    for row, f in zip(rows, want, strict=True):
+        if f is not None:
+            np.testing.assert_allclose(row, [f.cx, f.cy, f.r, f.rms, f.inliers, f.n], rtol=1e-9, atol=1e-9)
+
+
+def test_circle_fits_of_no_points_are_none():
+    rows, has = kernels.fit_circles_grouped(np.empty(0), np.empty(0), np.empty(0, np.intp), 3, 1)
+    assert not has.any()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rim_blur_and_extent_match_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    xs, ys, group, count = _point_groups(rng)
+    blur = rng.uniform(0.5, 3.0, xs.size).astype(np.float32)
+    fit_cx = np.array([30.0, 100.0, 0.0, 0.0, 0.0, 200.0])
+    fit_r = np.array([12.0, 25.0, 0.0, 0.0, 0.0, 18.0])  # 0: no fit
+    fits = np.zeros((count, 6))
+    fits[:, 0], fits[:, 2] = fit_cx, fit_r
+    got = kernels.rim_blur_and_extent(xs, ys, blur, group, count, fits, fit_r > 0)
+    np.testing.assert_array_equal(got[:, 0], ref.rim_blur_reference(xs, blur, group, count, fit_cx, fit_r))
+    for k in range(count):
+        sel = group == k
+        assert got[k, 5] == sel.sum()
+        if sel.any():
+            assert got[k, 1:5].tolist() == [xs[sel].min(), ys[sel].min(), xs[sel].max(), ys[sel].max()]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_shape_measurements_match_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0, 2 * np.pi, 60)
+    a, b = 20.0, 20.0 * rng.uniform(0.7, 1.0)  # an ellipse, or nearly a circle
+    xs, ys = 50 + a * np.cos(t) + rng.normal(0, 0.3, 60), 40 + b * np.sin(t)
+    if seed == 3:  # a straight-sided band
+        xs = np.where(xs > 50, 68.0, 32.0) + rng.normal(0, 0.2, 60)
+    cx, cy, r = 50.0, 40.0, 0.5 * (a + b)
+    amp = kernels.ellipse_amplitude(xs, ys, cx, cy, r)
+    assert amp == pytest.approx(ref.ellipse_amplitude_reference(xs, ys, cx, cy, r), rel=1e-9)
+    np.testing.assert_allclose(
+        kernels.side_straightness(xs, ys, cx, cy, r), ref.side_straightness_reference(xs, ys, cx, cy, r), rtol=1e-9
+    )
+
+
+def test_shape_measurements_of_degenerate_points():
+    xs = ys = np.full(10, 5.0)  # all on the centre: no angle, singular
+    assert math.isnan(kernels.ellipse_amplitude(xs, ys, 5.0, 5.0, 3.0))
+    assert math.isnan(ref.ellipse_amplitude_reference(xs, ys, 5.0, 5.0, 3.0))
+    assert kernels.side_straightness(np.empty(0), np.empty(0), 0.0, 0.0, 1.0).tolist() == [[0.0] * 3] * 2
+
+
+@pytest.mark.parametrize(
+    ("cx", "cy", "r"), [(50.0, 40.0, 10.0), (3.0, 40.0, 10.0), (95.5, 2.2, 12.3), (-5.0, -5.0, 8.0), (50.0, 40.0, 0.0)]
+)
+def test_disk_area_matches_the_numpy_reference(cx, cy, r):
+    got = kernels.disk_area_rows(cx, cy, r, 100, 80)
+    assert got == pytest.approx(ref.disk_area_in_frame_reference(cx, cy, r, 100, 80), abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("cx", "cy", "radius"),
+    [
+        (60.3, 40.7, 20.0),
+        (2.0, 40.0, 15.0),  # cut by the frame's left edge
+        (117.0, 5.0, 14.0),  # cut by its right and top edges
+        (60.0, 78.5, 10.0),
+        (60.0, 40.0, 0.5),  # too small: no rows
+        (-30.0, 40.0, 5.0),  # outside the frame
+    ],
+)
+def test_row_profile_matches_the_numpy_reference(cx, cy, radius):
+    rng = np.random.default_rng(0)
+    gray = rng.integers(0, 256, (80, 120)).astype(np.uint8)
+    gray[30:35] = 255  # saturated rows
+    np.testing.assert_array_equal(row_profile(gray, cx, cy, radius), ref.row_profile_reference(gray, cx, cy, radius))
+
+
+def _profiles():
+    rng = np.random.default_rng(5)
+    out = []
+    for n, period, duty in [(40, 9.0, 0.5), (120, 13.3, 0.3), (25, 6.1, 0.7), (200, 31.0, 0.5), (9, 4.0, 0.5)]:
+        t = np.arange(n)
+        pwm = ((t / period) % 1.0 < duty).astype(float)
+        out.append(80 + 100 * pwm + 0.05 * (t - n / 2) ** 2 / n + rng.normal(0, 2, n))
+    out.append(np.full(30, 200.0))  # saturated, flat
+    return out
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_fingerprint_stages_match_the_numpy_reference(index):
+    prof = _profiles()[index]
+    n = prof.size
+    lo_i, hi_i = int(0.05 * (n - 1)), int(round(0.95 * (n - 1)))
+    lo, hi, y = levels_and_detrended(prof, lo_i, hi_i, _baseline(n))
+    srt = np.sort(prof)
+    assert (lo, hi) == (srt[lo_i], srt[hi_i])
+    np.testing.assert_allclose(y, prof - _baseline(n) @ (_baseline(n).T @ prof), atol=1e-9)
+    size = 1 << math.ceil(math.log2(8 * n))
+    f = harmonic_peak(np.fft.rfft(y, size), n, size)
+    assert f == pytest.approx(ref.harmonic_peak_reference(y), rel=1e-12)
+    freqs = np.array([0.05, 0.11, 0.2, 0.3])  # the upper two alias their harmonics
+    np.testing.assert_allclose(explained_variance(y, _baseline(n), freqs), ref.explained_reference(y, freqs), rtol=1e-7)
+    if f > 0:
+        got = refine_frequency(y, _baseline(n), f, REFINE_OFFSETS)
+        np.testing.assert_allclose(got[:3], ref.refine_reference(y, f), rtol=1e-7)
+        assert got[3] == pytest.approx(float(y @ y))
+    span = max(2, n // 2)
+    mid, z = 0.5 * (lo + hi), (prof - lo) / max(hi - lo, 1e-6)
+    assert duty_and_squareness(prof, span, lo, hi) == pytest.approx(
+        ((prof[:span] > mid).mean(), ((z < 0.2) | (z > 0.8)).mean())
+    )
+
+
+def test_a_profile_too_short_for_the_band_has_no_peak():
+    y = np.array([1.0, -1.0])  # no bin between 1/n and 0.45 cycles a row
+    assert harmonic_peak(np.fft.rfft(y, 16), 2, 16) == -1.0 == ref.harmonic_peak_reference(y)
+
+
+@pytest.mark.parametrize("shape", [(64, 64), (1, 7), (2, 3), (5, 5), (130, 40), (3, 1)])
+def test_the_window_smoothing_matches_opencv(shape):
+    rng = np.random.default_rng(shape[0] * 1000 + shape[1])
+    roi = rng.integers(0, 256, shape).astype(np.uint8)
+    roi[0] = 255  # a saturated row
+    out = np.empty(shape, np.float32)
+    kernels.gaussian5(roi, RIM_TAPS, out)
+    np.testing.assert_allclose(out, cv2.sepFilter2D(roi, cv2.CV_32F, RIM_TAPS, RIM_TAPS), rtol=1e-6, atol=1e-4)
+
+
+def test_all_windows_at_once_match_one_window_at_a_time():
+    rng = np.random.default_rng(9)
+    labels_img = rng.integers(0, 5, (40, 50)).astype(np.int32)
+    gray = rng.integers(0, 256, (160, 200)).astype(np.uint8)
+    boxes = [(0, 0, 30, 20), (40, 8, 25, 33), (150, 100, 50, 60)]  # the first on the frame's corner
+    labels = [[1], [2, 4], [3]]
+    flat = np.concatenate([gray[y : y + h, x : x + w].ravel() for x, y, w, h in boxes])
+    box = np.ascontiguousarray(np.array(boxes, np.intp).T)
+    starts = np.array([0, 1, 3, 4], np.intp)
+    values = np.array([1, 2, 4, 3], np.int32)
+    v, local = kernels.smooth_and_mask_windows(
+        flat, box[0], box[1], box[2], box[3], labels_img, values, starts, 4, 0, 0, 4, 21.0, RIM_TAPS
+    )
+    pos = 0
+    for (x, y, w, h), own, got_local in zip(boxes, labels, local, strict=True):
+        roi = gray[y : y + h, x : x + w]
+        want = cv2.sepFilter2D(roi, cv2.CV_32F, RIM_TAPS, RIM_TAPS)
+        want_local = ref.window_background_reference(roi, 21.0)
+        mask = ref.own_mask_reference(labels_img, np.array(own), 4, 0, 0, x, y, x + w, y + h, 4)
+        np.copyto(want, np.float32(want_local), where=mask == 0)
+        assert got_local == want_local
+        np.testing.assert_allclose(v[pos : pos + w * h].reshape(h, w), want, rtol=1e-6, atol=1e-4)
+        pos += w * h
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_own_mask_matches_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    k = [1, 2, 4][seed % 3]
+    labels_img = rng.integers(0, 4, (30, 40)).astype(np.int32)
+    labels = np.array([1, 3] if seed % 2 else [2], np.int32)
+    ox, oy = (8, 4) if k == 1 else (0, 0)
+    x0, y0 = int(rng.integers(0, 20)), int(rng.integers(0, 12))
+    x1, y1 = x0 + int(rng.integers(1, 60)), y0 + int(rng.integers(1, 60))  # may run past the label image
+    np.testing.assert_array_equal(
+        kernels.own_mask(labels_img, labels, k, ox, oy, x0, y0, x1, y1),
+        ref.own_mask_reference(labels_img, labels, k, ox, oy, x0, y0, x1, y1),
+    )
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 101, 500])
+def test_quickselect_gives_the_sorted_element(n):
+    rng = np.random.default_rng(n)
+    values = rng.integers(0, 7, n).astype(np.float64)  # many ties
+    for k in {0, n // 2, n - 1}:
+        assert kernels._kth_in_place(values.copy(), k) == np.sort(values)[k]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_component_stats_match_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(1, 60, 2))
+    mask = (rng.random((h, w)) < rng.uniform(0.05, 0.9)).astype(np.uint8)
+    if seed == 0:
+        mask[:] = 0  # background only
+    count, labels, want, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    count2, labels2 = cv2.connectedComponents(mask, connectivity=8)
+    assert count2 == count and np.array_equal(labels2, labels)
+    np.testing.assert_array_equal(kernels.component_stats(labels2, count2), want)
