@@ -670,6 +670,7 @@ def warm_up() -> None:
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
     neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
     component_stats(np.zeros((2, 2), np.int32), 1)
+    split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
 
 
 @njit(cache=True)
@@ -700,3 +701,154 @@ def component_stats(labels, count):
             stats[q, 0], stats[q, 1] = x_lo[q], y_lo[q]
             stats[q, 2], stats[q, 3] = x_hi[q] - x_lo[q] + 1, y_hi[q] - y_lo[q] + 1
     return stats
+
+
+@njit(cache=True)
+def _find(parent, i):
+    """The root of ``i`` in a union-find forest, halving the path on the way."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _union(parent, a, b):
+    """Join the sets of labels ``a`` and ``b`` (the smaller root becomes the root)."""
+    a, b = _find(parent, a), _find(parent, b)
+    if a < b:
+        parent[b] = a
+    elif b < a:
+        parent[a] = b
+
+
+@njit(cache=True)
+def _column_runs(src, dst, rows, a, want):
+    """``dst`` = whether each pixel's vertical window (rows y - a … y - a + rows - 1,
+    clipped to the image) holds a pixel of ``src`` equal to ``want`` (``want`` 1: a
+    dilation), or holds none that differ (``want`` 0: an erosion), by a running count
+    per column slid down the rows."""
+    h, w = src.shape
+    run = np.zeros(w, np.int32)
+    for y in range(min(h, rows - a - 1)):  # the rows already in row 0's window
+        for x in range(w):
+            run[x] += src[y, x] == want
+    on = np.uint8(want == 1)
+    for y in range(h):
+        enter, leave = y - a + rows - 1, y - a - 1
+        if enter < h:
+            for x in range(w):
+                run[x] += src[enter, x] == want
+        if leave >= 0:
+            for x in range(w):
+                run[x] -= src[leave, x] == want
+        for x in range(w):
+            dst[y, x] = on if run[x] > 0 else 1 - on
+
+
+@njit(cache=True)
+def split_level(roi, own, level, rows):
+    """The parts of a candidate at one level of a split, in one call: the pixels of
+    ``own`` (0/1) whose smoothed level ``roi`` (8-bit) exceeds ``level``, closed by a
+    vertical line of ``rows`` pixels, labelled with 8-connectivity; returns the label
+    count (background included), the label image (int32) and the stats of
+    :func:`component_stats` (but for row 0, the background's, left at zeros).
+
+    It replaces a split's threshold, ``cv2.morphologyEx(MORPH_CLOSE)``,
+    ``cv2.connectedComponents`` and stats pass, four calls a level on the windows of
+    candidates that are no circle, which on hard frames are many and large, and
+    whose splits nearly all fail. Its results are OpenCV's exactly: the closing
+    leaves pixels outside the window out of both its dilation and its erosion
+    (OpenCV's default morphology border), and the labels are numbered in the order
+    OpenCV's block-based 8-way labelling (BBDT / Spaghetti) meets the components,
+    by their first 2×2 block, blocks scanned row pair by row pair (two components
+    never share a block).
+    """
+    h, w = roi.shape
+    a = rows // 2  # the kernel's anchor: row y's window is y - a … y - a + rows - 1
+    # Dilation then erosion, each a running count per column of the lit (then the
+    # dark) pixels in the window, slid down the rows.
+    lit = np.zeros((h, w), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            lit[y, x] = own[y, x] != 0 and roi[y, x] > level
+    dil = np.empty((h, w), np.uint8)
+    mask = np.empty((h, w), np.uint8)
+    _column_runs(lit, dil, rows, a, 1)
+    _column_runs(dil, mask, rows, a, 0)
+    # Provisional labels, one raster pass (8-connectivity), joined by union-find;
+    # each gathers its area, box and first 2×2 block (row pair by row pair) as it goes.
+    prov = np.zeros((h, w), np.int32)
+    cap = h * w // 2 + 2  # no more provisional labels than that
+    parent = np.zeros(cap, np.int32)
+    area = np.zeros(cap, np.int32)
+    x_lo = np.zeros(cap, np.int32)
+    x_hi = np.zeros(cap, np.int32)
+    y_lo = np.zeros(cap, np.int32)
+    y_hi = np.zeros(cap, np.int32)
+    block = np.zeros(cap, np.int64)
+    n = 0
+    for y in range(h):
+        for x in range(w):
+            if not mask[y, x]:
+                continue
+            q = 0
+            if y > 0:
+                q = prov[y - 1, x]  # when set, adjacent to all other earlier neighbours
+            if not q:
+                if x > 0:
+                    q = prov[y, x - 1]
+                    if not q and y > 0:
+                        q = prov[y - 1, x - 1]  # the left and upper-left pixels touch
+                if y > 0 and x + 1 < w and prov[y - 1, x + 1]:
+                    if q:
+                        _union(parent, q, prov[y - 1, x + 1])
+                    else:
+                        q = prov[y - 1, x + 1]
+            key = (y >> 1) * w + (x >> 1)
+            if not q:
+                n += 1
+                parent[n] = n
+                q = n
+                x_lo[q], x_hi[q], y_lo[q], block[q] = x, x, y, key
+            prov[y, x] = q
+            area[q] += 1
+            y_hi[q] = y
+            if x < x_lo[q]:
+                x_lo[q] = x
+            if x > x_hi[q]:
+                x_hi[q] = x
+            if key < block[q]:
+                block[q] = key
+    # Each set's totals on its root; roots numbered in the order of their first
+    # block, as OpenCV's block-based labelling meets them (one block holds one set).
+    roots = np.zeros(n, np.int64)
+    m = 0
+    for q in range(1, n + 1):
+        r = _find(parent, q)
+        if r == q:
+            roots[m] = q
+            m += 1
+        else:
+            area[r] += area[q]
+            x_lo[r], x_hi[r] = min(x_lo[r], x_lo[q]), max(x_hi[r], x_hi[q])
+            y_lo[r], y_hi[r] = min(y_lo[r], y_lo[q]), max(y_hi[r], y_hi[q])
+            block[r] = min(block[r], block[q])
+    roots = roots[:m]
+    roots = roots[np.argsort(block[roots])]
+    count = m + 1
+    final = np.zeros(n + 1, np.int32)
+    stats = np.zeros((count, 5), np.int32)  # row 0, the background's, left at zeros
+    for f in range(1, count):
+        r = roots[f - 1]
+        final[r] = f
+        stats[f, 0], stats[f, 1] = x_lo[r], y_lo[r]
+        stats[f, 2], stats[f, 3] = x_hi[r] - x_lo[r] + 1, y_hi[r] - y_lo[r] + 1
+        stats[f, 4] = area[r]
+    for q in range(1, n + 1):
+        final[q] = final[parent[q]] if parent[q] != q else final[q]
+    labels = np.empty((h, w), np.int32)
+    for y in range(h):
+        for x in range(w):
+            labels[y, x] = final[prov[y, x]]
+    return count, labels, stats

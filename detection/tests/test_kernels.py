@@ -355,3 +355,45 @@ def test_component_stats_match_opencvs(seed):
     count2, labels2 = cv2.connectedComponents(mask, connectivity=8)
     assert count2 == count and np.array_equal(labels2, labels)
     np.testing.assert_array_equal(kernels.component_stats(labels2, count2), want)
+
+
+def _split_level_opencv(roi, own, level, rows):
+    """A split's level as the detector cut it with OpenCV (the reference)."""
+    mask = ((roi > level) & (own > 0)).astype(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((rows, 1), np.uint8))
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    return count, labels, kernels.component_stats(labels, count)
+
+
+def _split_windows():
+    """Random windows (noise, smooth blobs, sparse and dense masks, tiny and large,
+    odd and even closing heights) and edge cases: one pixel, one row, one column,
+    nothing lit, everything lit, a checkerboard, stripes the closing must bridge."""
+    rng = np.random.default_rng(5)
+    for i in range(300):
+        h, w = (int(v) for v in rng.integers(1, 50 if i % 10 else 200, 2))
+        roi = rng.integers(0, 256, (h, w)).astype(np.uint8)
+        if i % 2:
+            roi = cv2.GaussianBlur(roi, (7, 7), 2.5)
+        own = (rng.random((h, w)) < rng.uniform(0.3, 1.2)).astype(np.uint8)
+        yield roi, own, float(rng.uniform(0, 255)), int(rng.integers(1, 8))
+    full = np.ones((30, 30), np.uint8)
+    yield np.full((1, 1), 200, np.uint8), np.ones((1, 1), np.uint8), 100.0, 5
+    yield np.full((1, 17), 200, np.uint8), np.ones((1, 17), np.uint8), 100.0, 5
+    yield np.full((17, 1), 200, np.uint8), np.ones((17, 1), np.uint8), 100.0, 4
+    yield np.zeros((30, 30), np.uint8), full, 10.0, 5
+    yield np.full((30, 30), 255, np.uint8), full, 10.0, 5
+    yield (np.indices((30, 30)).sum(0) % 2 * 200).astype(np.uint8), full, 100.0, 1
+    stripes = np.zeros((30, 20), np.uint8)
+    stripes[::3] = 200
+    stripes[:, 9] = 0
+    yield stripes, full[:, :20].copy(), 100.0, 5
+
+
+def test_split_level_matches_opencv():
+    for roi, own, level, rows in _split_windows():
+        count, labels, stats = kernels.split_level(roi, own, level, rows)
+        want_count, want_labels, want_stats = _split_level_opencv(roi, own, level, rows)
+        assert count == want_count
+        np.testing.assert_array_equal(labels, want_labels)
+        np.testing.assert_array_equal(stats[1:], want_stats[1:])  # the parts' boxes and areas
