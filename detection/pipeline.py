@@ -6,6 +6,7 @@ call; :meth:`FrameResult.to_dict` is the JSON contract of ``manage.py detect``.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -56,18 +57,13 @@ def detector_named(name: str | None) -> Detector:
     return _DETECTORS[key]
 
 
-_WARM = False
-
-
+@functools.cache
 def warm_up_kernels() -> None:
     """Compile (or load from numba's on-disk cache) the detector's and the stripe
     reading's kernels once per process, so a frame's ``elapsed_ms`` never counts it
     (:func:`process_frame` calls it before it starts the clock)."""
-    global _WARM
-    if not _WARM:
-        kernels.warm_up()
-        fingerprint.warm_up()
-        _WARM = True
+    kernels.warm_up()
+    fingerprint.warm_up()
 
 
 def process_frame(

@@ -187,6 +187,7 @@ class Platform:
         self.processes: dict[str, subprocess.Popen] = {}
         self.run_id = secrets.token_hex(4)
         self.database = f"vlp_it_{self.run_id}"
+        self.queue = f"vlp-it-{self.run_id}"  # this run's Celery queue
         self.web_port = free_port()
         self.mosquitto = Mosquitto(self.tmp)
         self.listener_id = f"vlp-it-listener-{self.run_id}"
@@ -326,7 +327,7 @@ class Platform:
             "NETWORK_SERVER": "virtual",
             "VLP_DATA_DIR": str(self.tmp / "data"),
             "SECRET_KEY": secrets.token_urlsafe(40),
-            "CELERY_QUEUE": f"vlp-it-{self.run_id}",
+            "CELERY_QUEUE": self.queue,
             "MQTT_LISTENER_CLIENT_ID": self.listener_id,
             "MQTT_RECONNECT_MAX_S": "1",
             "LOG_LEVEL": "WARNING",
@@ -369,10 +370,9 @@ class Platform:
 
     def _forget_redis_keys(self):
         """Drop this run's Celery queue, so the shared Redis database does not fill up run after run."""
-        queue = f"vlp-it-{self.run_id}"
         try:
             client = redis.Redis.from_url(redis_url(), socket_timeout=2)
-            client.delete(queue, f"_kombu.binding.{queue}")
+            client.delete(self.queue, f"_kombu.binding.{self.queue}")
             client.close()
         except redis.RedisError:
             pass

@@ -75,10 +75,13 @@ def test_the_thesis_detector_runs_the_same_pipeline():
 def test_compiling_the_kernels_is_no_frames_time(monkeypatch):
     # A fresh process compiles (or loads) the numba kernels once, before the clock starts.
     calls = []
-    monkeypatch.setattr(pipeline, "_WARM", False)
+    pipeline.warm_up_kernels.cache_clear()
     monkeypatch.setattr(pipeline.kernels, "warm_up", lambda: (calls.append(1), time.sleep(0.3)))
     image, cam, _ = rendered()
-    first = process_frame(image, cam, NODES)
-    second = process_frame(image, cam, NODES)
+    try:
+        first = process_frame(image, cam, NODES)
+        second = process_frame(image, cam, NODES)
+    finally:
+        pipeline.warm_up_kernels.cache_clear()  # the next test warms the real kernels
     assert calls == [1]  # once per process
     assert first.elapsed_ms < 250.0 and second.elapsed_ms < 250.0
