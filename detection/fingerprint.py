@@ -9,7 +9,9 @@ profile*, then:
   the second and a third of the third harmonic, which keeps a pulse train's
   strong harmonics from being taken for its frequency) of the profile less a
   quadratic baseline (the diffuser's fall-off), refined by a least-squares fit
-  of three harmonics over that baseline; frequency = 1e6 / (period · row_time_us).
+  of three harmonics over that baseline (on a long profile, harmonics past the
+  Nyquist limit enter folded, as the rows sample them: a period of three rows
+  needs them); frequency = 1e6 / (period · row_time_us).
   When half the frequency explains the profile clearly better, the reading was a
   second harmonic of a period too long for the node (``too_few_periods``);
 - **duty cycle**: the share of rows above the middle of the profile's range,
@@ -22,8 +24,9 @@ profile*, then:
   exposure is near or past a pulse's on (or off) time, or the top is clipped,
   the duty is only bounded (``StripeReading.duty_range``, which identification uses);
 - **confidence**, and ``None`` with a reason instead of a guess when the frame
-  cannot show enough: fewer than ``MIN_PERIODS`` periods across the node
-  (``too_few_periods``), stripes washed out by a long exposure or saturation
+  cannot show enough: fewer than ``MIN_PERIODS`` periods across the node, or
+  fewer than ``MIN_CROSSINGS`` crossings of the profile's middle (two whole
+  periods seen, not just fitted) (``too_few_periods``), stripes washed out by a long exposure or saturation
   (``washed_out``), or no periodic pattern at all (``not_periodic``).
 """
 
@@ -42,12 +45,21 @@ from detection.fingerprint_kernels import (
     explained_variance,
     harmonic_peak,
     levels_and_detrended,
+    midline_crossings,
     refine_frequency,
 )
 from detection.fingerprint_kernels import warm_up as warm_up_kernels
 from detection.lights import Fingerprint
 
 MIN_PERIODS = 2.0
+# A node crossed by fewer than two whole periods fits a shorter period about as well
+# as its own (such readings named the wrong node, 1.4–1.7 times too fast): the
+# profile must also cross its middle on its own at least this many times.
+MIN_CROSSINGS = 4
+CROSSING_HYSTERESIS = 0.15
+# A period of a few rows has its 2nd and 3rd harmonics past the Nyquist limit;
+# their folded series is fitted too once the profile has rows enough for nine terms.
+ALIASED_HARMONICS_MIN_ROWS = 32
 MIN_DEPTH = 0.12
 MIN_R2 = 0.65
 MIN_ROWS = 8
@@ -121,6 +133,8 @@ def read_stripes(
         return StripeReading(None, "too_few_periods", periods, depth, r2)
     if r2 < MIN_R2:
         return StripeReading(None, "not_periodic", periods, depth, r2)
+    if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
+        return StripeReading(None, "too_few_periods", periods, depth, r2)
     # A pulse train seen over too few periods can pass its second harmonic off as
     # its frequency: when half the frequency explains the profile clearly better,
     # the true period is too long for this node.
@@ -205,11 +219,18 @@ def _baseline(n: int) -> np.ndarray:
     return q
 
 
+def _aliased(n: int) -> bool:
+    """Whether a profile of ``n`` rows is long enough to fit folded harmonics too."""
+    return n >= ALIASED_HARMONICS_MIN_ROWS
+
+
 def _explained(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
     """Variance of ``y`` that a quadratic baseline plus a 3-harmonic series explains,
     for each frequency of ``freqs`` (cycles per row); harmonics at or above the
-    Nyquist limit are left out (:func:`~detection.fingerprint_kernels.explained_variance`)."""
-    return explained_variance(np.asarray(y, np.float64), _baseline(y.size), np.asarray(freqs, np.float64))
+    Nyquist limit are folded in on long profiles, left out on short ones
+    (:func:`~detection.fingerprint_kernels.explained_variance`)."""
+    y = np.asarray(y, np.float64)
+    return explained_variance(y, _baseline(y.size), np.asarray(freqs, np.float64), _aliased(y.size))
 
 
 def _refine(y: np.ndarray, f: float) -> tuple[float, float, float, float]:
@@ -223,4 +244,4 @@ def _refine(y: np.ndarray, f: float) -> tuple[float, float, float, float]:
     compiled call, and a parabola through the best of them and its neighbours
     places the maximum between grid points.
     """
-    return refine_frequency(y, _baseline(y.size), f, REFINE_OFFSETS)
+    return refine_frequency(y, _baseline(y.size), f, REFINE_OFFSETS, _aliased(y.size))

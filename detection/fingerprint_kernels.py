@@ -130,10 +130,13 @@ def _solve_in_place(a, b):
 
 
 @njit(cache=True)
-def explained_variance(y, basis, freqs):
+def explained_variance(y, basis, freqs, aliased):
     """Variance of ``y`` that the quadratic ``basis`` (n × 3) plus a 3-harmonic series
     explains, for each frequency of ``freqs`` (cycles per row), by the normal
-    equations with a 1e-9 ridge (harmonics at or above the Nyquist limit left out)."""
+    equations with a 1e-9 ridge. Harmonics at or above the Nyquist limit are left out
+    unless ``aliased``: sampled by the rows, a harmonic past it is still a regular
+    (folded) series, which a short period's pulse train needs, but the two extra
+    pairs would overfit a short profile."""
     n = y.size
     out = np.empty(freqs.size)
     a = np.empty((9, n))
@@ -150,7 +153,7 @@ def explained_variance(y, basis, freqs):
             a[4, i], a[7, i] = c2, s2
             a[5, i], a[8, i] = c2 * c1 - s2 * s1, s2 * c1 + c2 * s1
         for k, cos_row, sin_row in ((2, 4, 7), (3, 5, 8)):
-            if k * f >= 0.5:
+            if k * f >= 0.5 and not aliased:
                 a[cos_row, :] = 0.0
                 a[sin_row, :] = 0.0
         for r in range(9):
@@ -174,17 +177,17 @@ def explained_variance(y, basis, freqs):
 
 
 @njit(cache=True)
-def refine_frequency(y, basis, f, offsets):
+def refine_frequency(y, basis, f, offsets, aliased):
     """The frequency on the grid ``f · offsets`` (refined by a parabola between grid
     points) whose 3-harmonic series explains most of ``y``, the variance it explains,
     the most half of any grid frequency explains (for the subharmonic check) and
-    ``y``'s total variance."""
+    ``y``'s total variance (``aliased``: as for :func:`explained_variance`)."""
     steps = offsets.size
     freqs = np.empty(2 * steps)
     for i in range(steps):
         freqs[i] = f * offsets[i]
         freqs[steps + i] = 0.5 * freqs[i]
-    explained = explained_variance(y, basis, freqs)
+    explained = explained_variance(y, basis, freqs, aliased)
     half = explained[steps:].max()
     best = 0
     for i in range(1, steps):
@@ -220,6 +223,27 @@ def duty_and_squareness(prof, span, lo, hi):
     return above / min(span, prof.size), square / prof.size
 
 
+@njit(cache=True)
+def midline_crossings(prof, lo, hi, hysteresis):
+    """How many times the profile crosses the middle of lo … hi, counting a crossing
+    only once it is ``hysteresis`` of that range past the middle (noise does not chatter)."""
+    mid = 0.5 * (lo + hi)
+    band = hysteresis * max(hi - lo, 1e-6)
+    state = 0  # -1 below, +1 above, 0 not yet either
+    count = 0
+    for i in range(prof.size):
+        v = prof[i]
+        if v > mid + band:
+            if state == -1:
+                count += 1
+            state = 1
+        elif v < mid - band:
+            if state == 1:
+                count += 1
+            state = -1
+    return count
+
+
 def warm_up(basis: np.ndarray) -> None:
     """Compile (or load from the on-disk cache) every kernel of the reading, with the
     argument types it calls them with (``basis``: a baseline as
@@ -229,5 +253,6 @@ def warm_up(basis: np.ndarray) -> None:
     prof = np.arange(float(n))
     lo, hi, y = levels_and_detrended(prof, 0, n - 1, basis)
     harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n)
-    refine_frequency(y, basis, 0.1, np.ones(5))
+    refine_frequency(y, basis, 0.1, np.ones(5), False)
     duty_and_squareness(prof, 2, lo, hi)
+    midline_crossings(prof, lo, hi, 0.15)

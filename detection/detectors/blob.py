@@ -32,8 +32,12 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    is no circle is re-cut at higher levels, which parts nodes joined by their halos.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
    with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
-   filling a fair share of itself; and all nodes of a testbed being one luminaire
-   under one ceiling, whole nodes in a frame share one radius.
+   filling a fair share of itself (less when its points run down the whole disk:
+   thin bright stripes); and all nodes of a testbed being one luminaire under one
+   ceiling, whole nodes in a frame share one radius, and no two disks overlap. A
+   clipped candidate refused gets a second look with its rows cut near full scale
+   (far past it, half height lies out in the halo and blooming), and a band refused
+   for straight ends is a node's middle stripe when its circle has the frame's node size.
 
 OpenCV runs with Intel IPP off inside :meth:`BlobDetector.detect`: on the small
 images of steps 2–4 its dispatch costs more than the work
@@ -62,6 +66,17 @@ NO_POINTS = np.empty(0)
 # Windows of a split up to this many pixels are cut by one compiled call
 # (:func:`~.kernels.split_level`); above it OpenCV's vectorised passes are faster.
 SPLIT_KERNEL_MAX_PX = 30_000
+# A candidate peaking here is clipped; refused, it is measured again at
+# ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
+CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips below 255 in gray
+# Circles closer than this share of their radii's sum overlap too much to be two nodes.
+OVERLAP = 0.75
+# A node inside the frame with this many rim points per pixel of radius has a radius
+# to trust for the frame's common node size (a striped node shows fewer than a whole one).
+WHOLE_NODE_POINTS = 2.0
+# A band with straight-looking ends is a node's middle stripe when its circle is
+# within this share of the frame's node size.
+BAND_SIZE_TOLERANCE = 0.1
 
 
 @dataclass
@@ -112,6 +127,11 @@ class BlobDetector:
     min_edge_sigma: float = 0.7  # sharper than the optics allow: texture or compression edges
     min_points: int = 8
     min_fill: float = 0.33  # share of the in-frame disk the candidate must cover
+    # ... or, when its rim points run down the whole disk, this share: a node whose
+    # short exposure leaves only thin bright stripes.
+    min_fill_striped: float = 0.2
+    clipped_cut: float | None = 0.85  # None: no second look at a refused clipped candidate
+    bands_of_node_size: bool = True  # a middle stripe of the frame's node size is a node
     min_in_frame: float = 0.2  # share of the disk that must lie inside the frame
     same_size_nodes: bool = True
     size_tolerance: float = 0.35
@@ -141,23 +161,60 @@ class BlobDetector:
             c.area = area * scale * scale
             comps.append(c)
         self._measure_all(frame, comps)
-        found = []
+        found, bands = [], []
         for c in self._group(frame, comps):
             det = self._verdict(frame, c)
+            if det is None and self.clipped_cut and c.reject in ("not a circle", "soft rim") and c.peak >= CLIPPED_DN:
+                det = self._verdict_near_the_top(frame, c)
             if det is not None:
                 found.append(det)
             elif c.reject in ("not a circle", "spills out", "elongated"):
                 found.extend(self._split(frame, c))
+            elif c.reject == "straight ends":
+                bands.append(c)
+        if self.bands_of_node_size:
+            found.extend(self._bands_of_node_size(frame, bands, found))
         return self._suppress(frame, found)
+
+    def _bands_of_node_size(self, frame: _Frame, bands: list[_Candidate], found: list[Detection]) -> list[Detection]:
+        """Bands refused for their straight ends that are a node's middle stripe.
+
+        Near its equator a circle's sides are nearly vertical, so one bright band
+        across the middle of a striped node looks like a tube's end; but its fitted
+        circle has the size of the frame's other nodes, which a tube's end has not."""
+        size = self._node_size(frame, found, single=True) if bands else None
+        if size is None:
+            return []
+        out = []
+        for c in bands:
+            if abs(c.fit.r - size) <= BAND_SIZE_TOLERANCE * size:
+                det = self._verdict(frame, c, allow_straight=True)
+                if det is not None:
+                    out.append(det)
+        return out
 
     # --- measuring a candidate ----------------------------------------------------------
 
     def _measure(self, frame: _Frame, c: _Candidate) -> None:
         self._measure_all(frame, [c])
 
-    def _measure_all(self, frame: _Frame, cands: list[_Candidate]) -> None:
-        """Edge points (left and right rim crossings of each lit row), rim blur and
-        circle fit of every candidate; the row work and the fits run batched.
+    def _verdict_near_the_top(self, frame: _Frame, c: _Candidate) -> Detection | None:
+        """A clipped node measured again, its rows cut near full scale.
+
+        Far past full scale a node's half-height lies out in its optics' tail and
+        halo, and the sensor's column blooming stretches it up and down: its outline
+        there is soft and no circle. Near the clip level the rim hugs the disk."""
+        again = _Candidate(c.labels, c.label_img, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1, c.scale, c.area)
+        self._measure_all(frame, [again], cut=self.clipped_cut)
+        det = self._verdict(frame, again)
+        if det is None:
+            c.reject = again.reject if again.reject != "no fit" else c.reject
+        return det
+
+    def _measure_all(self, frame: _Frame, cands: list[_Candidate], cut: float = 0.5) -> None:
+        """Edge points (left and right rim crossings of each lit row, at ``cut`` of the
+        row's height), rim blur and circle fit of every candidate; the row work and
+        the fits run batched.
 
         Each row is searched only near the candidate's own pixels in it (MARGIN px
         beyond them; farther pixels read as the local background), so a neighbour in
@@ -185,7 +242,7 @@ class BlobDetector:
             first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
         )  # fmt: skip
         peaks, xs, ys, blur, group = kernels.rim_points(
-            v, box[0], box[1], box[2], box[3], local, max(self.min_contrast_dn, 4 * frame.noise), w, STEP
+            v, box[0], box[1], box[2], box[3], local, max(self.min_contrast_dn, 4 * frame.noise), w, STEP, cut
         )
         count = len(cands)
         rows, has = kernels.fit_circles_grouped(xs, ys, group, count, 1)
@@ -309,9 +366,9 @@ class BlobDetector:
             return False
         return fit.inliers >= self.min_inliers and fit.rms <= max(self.max_abs_rms, self.max_rel_rms * fit.r)
 
-    def _verdict(self, frame: _Frame, c: _Candidate) -> Detection | None:
+    def _verdict(self, frame: _Frame, c: _Candidate, allow_straight: bool = False) -> Detection | None:
         """The detection this candidate is, or None (the reason is left in ``c.reject``)."""
-        c.reject = self._reject(frame, c)
+        c.reject = self._reject(frame, c, allow_straight=allow_straight)
         if c.reject:
             return None
         fit = c.fit
@@ -333,7 +390,7 @@ class BlobDetector:
             edge_sigma=c.sigma,
         )
 
-    def _reject(self, frame: _Frame, c: _Candidate, partial: bool = False) -> str | None:
+    def _reject(self, frame: _Frame, c: _Candidate, partial: bool = False, allow_straight: bool = False) -> str | None:
         """Why the candidate is not a node, or None when it is one.
 
         ``partial``: judge a union of stripes still being grown, which may not yet
@@ -370,7 +427,8 @@ class BlobDetector:
         # ... and shows a fair share of the part of it inside the frame.
         inside = fit.r <= fit.cx <= frame.w - fit.r and fit.r <= fit.cy <= frame.h - fit.r
         disk = math.pi * fit.r * fit.r if inside else kernels.disk_area_rows(fit.cx, fit.cy, fit.r, frame.w, frame.h)
-        if not partial and c.area < self.min_fill * disk:
+        spans_disk = c.y_max - c.y_min >= 1.5 * fit.r and c.xs.size >= fit.r
+        if not partial and c.area < (self.min_fill_striped if spans_disk else self.min_fill) * disk:
             return "too little of the disk"
         # A node mostly outside the frame cannot be told from a glow or a reflection
         # cut by the edge (and no evaluation asks for one).
@@ -378,7 +436,7 @@ class BlobDetector:
             return "mostly outside the frame"
         # A band that spans less than the circle's height may be a tube: its ends are
         # straight where a node's are arcs.
-        if c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit):
+        if not allow_straight and c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit):
             return "straight ends"
         if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
             return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely
@@ -433,21 +491,39 @@ class BlobDetector:
                 for k in kept
             )
         ]
+        # Two nodes' disks never overlap (the luminaires stand apart): of two circles
+        # overlapping by more than a sliver, one is a stripe group of the other's node.
+        apart: list[Detection] = []
+        for d in kept:
+            if all(math.hypot(d.cx - k.cx, d.cy - k.cy) > OVERLAP * (d.radius + k.radius) for k in apart):
+                apart.append(d)
+        kept = apart
         if not self.same_size_nodes:
             return kept
+        ref = self._node_size(frame, kept)
+        if ref is not None:
+            kept = [d for d in kept if abs(d.radius - ref) <= self.size_tolerance * ref]
+        return kept
+
+    @staticmethod
+    def _node_size(frame: _Frame, found: list[Detection], single: bool = False) -> float | None:
+        """The radius whole nodes of the frame agree on (at least two within 10 %, or
+        with ``single`` one fully outlined node), or None."""
         w, h = frame.w, frame.h
-        whole = [
-            d.radius
-            for d in kept
-            if d.extra["points"] >= 3.0 * d.radius
+        inside = [
+            d
+            for d in found
+            if d.extra["points"] >= WHOLE_NODE_POINTS * d.radius
             and d.radius <= d.cx <= w - d.radius
             and d.radius <= d.cy <= h - d.radius
         ]
-        if len(whole) >= 2:
-            ref = sorted(whole)[len(whole) // 2]
-            if sum(abs(r - ref) <= 0.1 * ref for r in whole) >= 2:
-                kept = [d for d in kept if abs(d.radius - ref) <= self.size_tolerance * ref]
-        return kept
+        whole = [d.radius for d in inside]
+        whole_points = [d.extra["points"] for d in inside]
+        if len(whole) < 2:
+            # One node whose whole outline was read still sets the size for bands.
+            return whole[0] if single and whole and whole_points[0] >= 3.0 * whole[0] else None
+        ref = sorted(whole)[len(whole) // 2]
+        return ref if sum(abs(r - ref) <= 0.1 * ref for r in whole) >= 2 else None
 
 
 @dataclass

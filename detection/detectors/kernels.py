@@ -166,13 +166,13 @@ def smooth_and_mask_windows(
 
 
 @njit(cache=True)
-def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w, step):
+def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w, step, cut):
     """Rim crossings of every row of every candidate window, laid end to end in ``v``
     (float32, window after window, row after row).
 
     Each row kept (contrast over the window's local background at least
-    ``min_contrast`` and 30 % of the window's peak contrast) is cut at half its
-    height: its first and last pixel at or above it, interpolated to sub-pixel
+    ``min_contrast`` and 30 % of the window's peak contrast) is cut at ``cut`` of its
+    height (a half for a blurred step): its first and last pixel at or above it, interpolated to sub-pixel
     towards the neighbour below; ends at the window's edge or the frame's border
     are dropped. Returns the window peaks, then per point (left before right, in
     row order): x, y, rim blur σ (a blurred step's height over ±``step`` px divided
@@ -188,7 +188,7 @@ def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w
     blur = np.empty(2 * total_rows, np.float32)
     group = np.empty(2 * total_rows, np.intp)
     sqrt_2pi = F32(math.sqrt(2.0 * math.pi))
-    half, share = F32(0.5), F32(0.3)
+    half, share = F32(cut), F32(0.3)
     tiny, small = F32(1e-6), F32(1e-3)
     # The levels are never negative, so their float32 bits order as int32 do: the
     # row maxima are taken on the bits, which vectorises (a float max does not).
@@ -658,7 +658,7 @@ def warm_up() -> None:
     v, local = smooth_and_mask_windows(
         np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps
     )
-    peaks, xs, ys, blur, group = rim_points(v, x0, y0, w, h, local, 18.0, 32, 4)
+    peaks, xs, ys, blur, group = rim_points(v, x0, y0, w, h, local, 18.0, 32, 4, 0.5)
     fits, has = fit_circles_grouped(xs, ys, group, 1, 1)
     rim_blur_and_extent(xs, ys, blur, group, 1, fits, has)
     own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)

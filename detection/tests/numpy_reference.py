@@ -136,7 +136,7 @@ def fit_circles_reference(xs: np.ndarray, ys: np.ndarray, group: np.ndarray, cou
     return fits
 
 
-def rim_points_reference(flats, boxes, min_contrast, w, step):
+def rim_points_reference(flats, boxes, min_contrast, w, step, cut=0.5):
     """Rim points of candidate windows (``flats``: each window's smoothed, masked
     levels, raveled; ``boxes``: (x0, y0, width, height, local)): peaks, xs, ys, blur, group."""
     box = np.array(boxes, np.float64)
@@ -154,7 +154,7 @@ def rim_points_reference(flats, boxes, min_contrast, w, step):
     contrast = rowmax - local
     floor = np.maximum(min_contrast, 0.3 * (peaks[owner] - local))
     keep = contrast >= floor
-    t = local + 0.5 * contrast
+    t = local + np.float32(cut) * contrast
     (above,) = (v >= t.repeat(width)).nonzero()
     first = above[np.minimum(above.searchsorted(start), above.size - 1)]
     last = above[np.maximum(above.searchsorted(end) - 1, 0)]
@@ -309,10 +309,10 @@ def harmonic_peak_reference(y):
     return f
 
 
-def explained_reference(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
+def explained_reference(y: np.ndarray, freqs: np.ndarray, aliased: bool = False) -> np.ndarray:
     """Variance of ``y`` that a quadratic baseline plus a 3-harmonic series explains,
     for each frequency of ``freqs`` (cycles per row): batched normal equations, one
-    solve for all (harmonics at or above the Nyquist limit are left out)."""
+    solve for all (harmonics at or above the Nyquist limit are left out unless ``aliased``)."""
     n = y.size
     # Design matrices as rows (freqs × 9 × n): baseline, then cos and sin of the
     # three harmonics, the upper two by the angle-sum identities (cheaper than trig).
@@ -324,15 +324,17 @@ def explained_reference(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
     a[:, 4], a[:, 7] = c1 * c1 - s1 * s1, 2.0 * c1 * s1
     a[:, 5], a[:, 8] = a[:, 4] * c1 - a[:, 7] * s1, a[:, 7] * c1 + a[:, 4] * s1
     for k, (cos_row, sin_row) in ((2, (4, 7)), (3, (5, 8))):
-        aliased = k * freqs >= 0.5
-        if aliased.any():
-            a[aliased, cos_row] = a[aliased, sin_row] = 0.0
+        folded = k * freqs >= 0.5
+        if folded.any() and not aliased:
+            a[folded, cos_row] = a[folded, sin_row] = 0.0
     aty = a @ y
     coef = np.linalg.solve(a @ a.transpose(0, 2, 1) + 1e-9 * np.eye(9), aty[:, :, None])[:, :, 0]
     return (coef * aty).sum(axis=1)
 
 
-def refine_reference(y: np.ndarray, f: float, span: float = 0.04, steps: int = 5) -> tuple[float, float, float]:
+def refine_reference(
+    y: np.ndarray, f: float, span: float = 0.04, steps: int = 5, aliased: bool = False
+) -> tuple[float, float, float]:
     """The frequency near ``f`` whose 3-harmonic series explains most of ``y``, the
     variance it explains (over a quadratic baseline), and the most that half of it
     explains (searched the same way, for the subharmonic check).
@@ -343,7 +345,7 @@ def refine_reference(y: np.ndarray, f: float, span: float = 0.04, steps: int = 5
     between grid points.
     """
     grid = f * (1.0 + np.linspace(-span, span, steps))
-    explained = explained_reference(y, np.concatenate([grid, 0.5 * grid]))
+    explained = explained_reference(y, np.concatenate([grid, 0.5 * grid]), aliased)
     explained, half = explained[:steps], float(explained[steps:].max())
     best = int(explained.argmax())
     if 0 < best < steps - 1:

@@ -1,8 +1,12 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from detection.camera import Pose
 from detection.detectors import available, get_detector
+from detection.detectors.base import make_detection
+from detection.detectors.blob import BlobDetector
 from detection.detectors.circles import fit_circle, fit_circles
 from detection.lights import NodeLight
 from detection.render.frame import Optics
@@ -169,3 +173,48 @@ def test_blob_reads_the_rim_blur_where_rows_cross_the_rim_squarely():
     (det,) = get_detector("blob").detect(image)
     assert obj["radius"] == pytest.approx(10.0, abs=0.5)
     assert abs(det.extra["edge_sigma"] - 1.5) < 0.3
+
+
+# The cases below were misses or false alarms of the hard preset; each test checks the
+# detector with and without the part that handles it, so it cannot pass by chance.
+WITHOUT_THESE_PARTS = {"clipped_cut": None, "min_fill_striped": 0.33, "bands_of_node_size": False}
+
+
+def test_blob_finds_a_far_overexposed_node_by_its_outline_near_full_scale():
+    # Twenty-four times full scale with a wide halo and column blooming: its half
+    # height lies out in the glow, which is no circle.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 900.0, 0.8)
+    optics = Optics(halo_fraction=0.1, halo_sigma_rel=0.5, bloom=0.3, jpeg_quality=None, background_dn=8.0)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.03)],
+        level=6000.0,
+        optics=optics,
+        cam=frames.camera(row_time_us=28.0, exposure_us=160.0),
+    )
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.5
+    assert best_iou(BlobDetector(**WITHOUT_THESE_PARTS).detect(image), obj["bbox"]) < 0.5
+
+
+@pytest.mark.parametrize(("duty", "phase"), [(0.2, 0.7), (0.25, 0.4)])
+def test_blob_finds_a_node_that_shows_only_thin_bright_stripes(duty, phase):
+    # A 30 µs exposure of a 20 % pulse at 1200 Hz: a few thin stripes down a 100-px disk.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 1200.0, duty)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.1, phase=phase)],
+        level=300.0,
+        cam=frames.camera(row_time_us=20.0, exposure_us=30.0),
+    )
+    (det,) = BlobDetector().detect(image)
+    assert frames.iou(det.bbox, obj["bbox"]) > 0.8
+    assert best_iou(BlobDetector(**WITHOUT_THESE_PARTS).detect(image), obj["bbox"]) < 0.5
+
+
+def test_blob_keeps_one_of_two_overlapping_circles():
+    # Two stripe groups of one node, each fitted on its own: their disks overlap,
+    # which two nodes' never do; the better one stays.
+    frame = SimpleNamespace(w=640, h=480)
+    a = make_detection(264.2, 175.4, 7.75, 0.48, 640, 480, points=16)
+    b = make_detection(264.2, 169.1, 7.05, 0.43, 640, 480, points=12)
+    far = make_detection(420.0, 375.0, 8.0, 0.36, 640, 480, points=40)
+    kept = BlobDetector(same_size_nodes=False)._suppress(frame, [b, far, a])
+    assert kept == [a, far]

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from detection import fingerprint
 from detection.detectors import get_detector
 from detection.fingerprint import _baseline, _explained, read_stripes
 from detection.lights import NodeLight
@@ -72,3 +73,27 @@ def test_the_batched_harmonic_fit_explains_what_least_squares_does():
     a = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(a, y, rcond=None)
     assert _explained(y, np.array([f]))[0] == pytest.approx(float(y @ (a @ coef)), rel=1e-6)
+
+
+@pytest.mark.parametrize("duty", [0.2, 0.4, 0.6, 0.8])
+def test_a_node_crossed_by_one_and_a_half_periods_is_never_misread(duty):
+    # 1250 Hz with 20 µs rows: 40 rows a period across a 55-row node. A faster
+    # period fits such a profile about as well; the reading must not name one.
+    for phase in (0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9):
+        r = reading(NodeLight("A", 0.0, 0.0, "pwm", 1250.0, duty), phase=phase)
+        if r is not None and r.fingerprint is not None:
+            assert r.fingerprint.frequency_hz == pytest.approx(1250.0, rel=0.03), (phase, r)
+
+
+@pytest.mark.parametrize(("frequency", "exposure_us"), [(15000.0, 42.0), (16000.0, 30.0)])
+def test_it_reads_a_period_of_three_rows_on_a_clipped_node(frequency, exposure_us, monkeypatch):
+    # About 3.2 rows a period with 20 µs rows: the 2nd and 3rd harmonics are folded
+    # back by the row sampling, and clipping four times over full scale sharpens the
+    # dips; only a fit with the folded harmonics explains the profile.
+    node = NodeLight("A", 0.0, 0.0, "pwm", frequency, 0.4)
+    r = reading(node, exposure_us=exposure_us, level=1000.0, radius_m=0.08)
+    assert r.fingerprint is not None, r
+    assert r.fingerprint.frequency_hz == pytest.approx(frequency, rel=0.01)
+    monkeypatch.setattr(fingerprint, "ALIASED_HARMONICS_MIN_ROWS", 10**6)
+    r = reading(node, exposure_us=exposure_us, level=1000.0, radius_m=0.08)
+    assert r.fingerprint is None or r.fingerprint.frequency_hz != pytest.approx(frequency, rel=0.01)

@@ -70,10 +70,11 @@ def test_rim_points_match_the_numpy_reference(seed):
     rng = np.random.default_rng(seed)
     frame_w = 640
     flats, boxes = _windows(rng, frame_w)
-    want = ref.rim_points_reference(flats, boxes, 18.0, frame_w, 4)
+    cut = (0.5, 0.5, 0.85, 0.7)[seed]
+    want = ref.rim_points_reference(flats, boxes, 18.0, frame_w, 4, cut)
     box = np.ascontiguousarray(np.array([b[:4] for b in boxes], np.intp).T)  # as the detector passes them
     local = np.array([b[4] for b in boxes])
-    got = kernels.rim_points(np.concatenate(flats), box[0], box[1], box[2], box[3], local, 18.0, frame_w, 4)
+    got = kernels.rim_points(np.concatenate(flats), box[0], box[1], box[2], box[3], local, 18.0, frame_w, 4, cut)
     peaks, xs, ys, blur, group = got
     assert xs.size > 50
     np.testing.assert_array_equal(peaks, want[0])
@@ -89,7 +90,7 @@ def test_rim_points_match_the_numpy_reference(seed):
 def test_rim_points_of_no_rows_are_empty():
     empty = np.empty(0, np.intp)
     peaks, xs, ys, blur, group = kernels.rim_points(
-        np.empty(0, np.float32), empty, empty, empty, empty, np.empty(0), 18.0, 640, 4
+        np.empty(0, np.float32), empty, empty, empty, empty, np.empty(0), 18.0, 640, 4, 0.5
     )
     assert peaks.size == xs.size == ys.size == blur.size == group.size == 0
 
@@ -256,8 +257,9 @@ def _profiles():
     return out
 
 
+@pytest.mark.parametrize("aliased", [False, True])
 @pytest.mark.parametrize("index", range(6))
-def test_fingerprint_stages_match_the_numpy_reference(index):
+def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
     prof = _profiles()[index]
     n = prof.size
     lo_i, hi_i = int(0.05 * (n - 1)), int(round(0.95 * (n - 1)))
@@ -269,10 +271,12 @@ def test_fingerprint_stages_match_the_numpy_reference(index):
     f = harmonic_peak(np.fft.rfft(y, size), n, size)
     assert f == pytest.approx(ref.harmonic_peak_reference(y), rel=1e-12)
     freqs = np.array([0.05, 0.11, 0.2, 0.3])  # the upper two alias their harmonics
-    np.testing.assert_allclose(explained_variance(y, _baseline(n), freqs), ref.explained_reference(y, freqs), rtol=1e-7)
+    np.testing.assert_allclose(
+        explained_variance(y, _baseline(n), freqs, aliased), ref.explained_reference(y, freqs, aliased), rtol=1e-7
+    )
     if f > 0:
-        got = refine_frequency(y, _baseline(n), f, REFINE_OFFSETS)
-        np.testing.assert_allclose(got[:3], ref.refine_reference(y, f), rtol=1e-7)
+        got = refine_frequency(y, _baseline(n), f, REFINE_OFFSETS, aliased)
+        np.testing.assert_allclose(got[:3], ref.refine_reference(y, f, aliased=aliased), rtol=1e-7)
         assert got[3] == pytest.approx(float(y @ y))
     span = max(2, n // 2)
     mid, z = 0.5 * (lo + hi), (prof - lo) / max(hi - lo, 1e-6)
