@@ -41,6 +41,14 @@ class Configuration(models.Model):
     def __str__(self) -> str:
         return f"{self.get_modulation_display()} configuration #{self.pk} of {self.testbed}"
 
+    @property
+    def node_rows(self):
+        """Its node configurations: those ``create_configuration`` has just saved, in order
+        (``saved_rows``, so the API answers a POST without reading them back), else the
+        relation's (which the API's views prefetch in position order)."""
+        saved = getattr(self, "saved_rows", None)
+        return saved if saved is not None else self.node_configurations.all()
+
 
 class NodeConfiguration(models.Model):
     """One node's share of a configuration, and its journey to the node.

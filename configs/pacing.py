@@ -64,6 +64,18 @@ def spacing(testbed: Testbed, airtime_ms: float) -> dt.timedelta:
     return dt.timedelta(milliseconds=airtime_ms / duty_cycle(testbed) + settings.PACING_GUARD_MS)
 
 
+# The latest planned downlink of a testbed that still holds its slot. Raw SQL: it runs in
+# every POST's transaction, and the queryset it replaces (a join, an exclude and an
+# ordering) took about 1 ms of CPU per request to build and compile.
+_LAST_SLOT_SQL = """
+SELECT r.id, r.expected_send_at, r.airtime_ms
+FROM configs_nodeconfiguration r JOIN configs_configuration c ON c.id = r.configuration_id
+WHERE c.testbed_id = %s AND r.expected_send_at IS NOT NULL AND NOT (r.state = %s AND r.published_at IS NULL)
+ORDER BY r.expected_send_at DESC, r.id DESC
+LIMIT 1
+"""
+
+
 def gateway_free_at(testbed: Testbed) -> dt.datetime | None:
     """When the testbed's gateway may start its next downlink, given the slots already taken.
 
@@ -71,16 +83,12 @@ def gateway_free_at(testbed: Testbed) -> dt.datetime | None:
     ends the schedule. A row failed before it was published (cancelled, or refused)
     never used its slot.
     """
-    last = (
-        NodeConfiguration.objects.filter(configuration__testbed=testbed, expected_send_at__isnull=False)
-        .exclude(state=State.FAILED, published_at__isnull=True)
-        .order_by("-expected_send_at", "-pk")
-        .values("expected_send_at", "airtime_ms")
-        .first()
-    )
+    # raw() rather than a bare cursor: it applies the backend's converters (SQLite's
+    # datetimes come back aware, as from any queryset).
+    last = next(iter(NodeConfiguration.objects.raw(_LAST_SLOT_SQL, [testbed.pk, State.FAILED.value])), None)
     if last is None:
         return None
-    return last["expected_send_at"] + spacing(testbed, last["airtime_ms"] or 0.0)
+    return last.expected_send_at + spacing(testbed, last.airtime_ms or 0.0)
 
 
 def plan(testbed: Testbed, payload_lengths: list[int], *, not_before: dt.datetime | None = None) -> list[Slot]:

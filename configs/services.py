@@ -15,15 +15,15 @@ from dataclasses import dataclass, field
 from functools import partial
 
 from django.core.exceptions import ValidationError
-from django.db import transaction
-from django.db.models import Exists, OuterRef, Q, Subquery
+from django.db import connection, transaction
+from django.db.models import OuterRef, Subquery
 from django.utils import timezone
 
 from configs import codec, delivery, pacing, tasks
 from configs.choices import PARAMETERS, PENDING_STATES, Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration, describe, light_from_parameters
 from nodes.models import Node, Testbed
-from vlp_site.trace.services import emit
+from vlp_site.trace.services import Event, emit_many
 
 
 class PlanningError(ValidationError):
@@ -90,22 +90,42 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
     return {row.node_id: row for row in rows}
 
 
-def _intended_at(testbed: Testbed, frequencies: Collection[int], exclude_node_ids: Collection[int]):
-    """Other nodes' intended lights at one of ``frequencies``: the only ones a request can clash with.
+# Other nodes' intended lights at the requested frequencies, in SQL rather than the ORM:
+# this runs inside every POST's transaction (under the testbed's lock), and building and
+# compiling the equivalent queryset (a correlated NOT EXISTS) cost about 3 ms of CPU per
+# request, several times the query itself. Starts from the few rows at those
+# frequencies (indexed) and keeps a row only if no newer non-failed row of its node
+# exists, instead of probing every node of the testbed.
+_INTENDED_AT_SQL = """
+SELECT r.modulation, r.frequency_hz, r.duty_cycle_pct, r.amplitude_pct, r.phase_deg, n.name, n.dev_eui
+FROM configs_nodeconfiguration r JOIN nodes_node n ON n.id = r.node_id
+WHERE n.testbed_id = %s AND r.state IN ({states}) AND r.frequency_hz IN ({frequencies})
+  AND r.node_id NOT IN ({excluded})
+  AND NOT EXISTS (
+    SELECT 1 FROM configs_nodeconfiguration newer
+    WHERE newer.node_id = r.node_id AND newer.state IN ({states})
+      AND (newer.queued_at > r.queued_at OR (newer.queued_at = r.queued_at AND newer.id > r.id))
+  )
+"""
 
-    Starts from the few rows at those frequencies (indexed) and keeps each only if
-    no newer non-failed row of its node exists, instead of probing every node.
-    """
-    states = (*PENDING_STATES, State.APPLIED)
-    newer = NodeConfiguration.objects.filter(node=OuterRef("node"), state__in=states).filter(
-        Q(queued_at__gt=OuterRef("queued_at")) | Q(queued_at=OuterRef("queued_at"), pk__gt=OuterRef("pk"))
+
+def _intended_at(
+    testbed: Testbed, frequencies: Collection[int], exclude_node_ids: Collection[int]
+) -> list[tuple[codec.LightConfig, str, str]]:
+    """Other nodes' intended lights at one of ``frequencies``, as ``(light, node name, DevEUI)``:
+    the only ones a request can clash with."""
+    if not frequencies:
+        return []
+    states = [state.value for state in (*PENDING_STATES, State.APPLIED)]
+    excluded = list(exclude_node_ids) or [0]  # ids start at 1: excludes nothing
+    sql = _INTENDED_AT_SQL.format(
+        states=", ".join(["%s"] * len(states)),
+        frequencies=", ".join(["%s"] * len(frequencies)),
+        excluded=", ".join(["%s"] * len(excluded)),
     )
-    return (
-        NodeConfiguration.objects.filter(node__testbed=testbed, state__in=states, frequency_hz__in=frequencies)
-        .exclude(node_id__in=exclude_node_ids)
-        .filter(~Exists(newer))
-        .select_related("node")
-    )
+    with connection.cursor() as cursor:
+        cursor.execute(sql, [testbed.pk, *states, *frequencies, *excluded, *states])
+        return [(light_from_parameters(*values), name, dev_eui) for *values, name, dev_eui in cursor.fetchall()]
 
 
 def _resolve(
@@ -160,10 +180,10 @@ def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightC
     owner: dict[tuple, str] = {}
     planned_ids = {node.pk for node, _ in planned}
     frequencies = {light.frequency_hz for _, light in planned if fingerprint(light) is not None}
-    for row in _intended_at(testbed, frequencies, planned_ids):
-        key = fingerprint(row.light)
+    for light, name, dev_eui in _intended_at(testbed, frequencies, planned_ids):
+        key = fingerprint(light)
         if key is not None:
-            owner[key] = f"{row.node.name} ({row.node.dev_eui}), which already shows it"
+            owner[key] = f"{name} ({dev_eui}), which already shows it"
     for node, light in planned:
         key = fingerprint(light)
         if key is None:
@@ -261,27 +281,35 @@ def create_configuration(
         # visible to the worker. Commit hooks run in the order they are added: this one
         # goes before the trace pushes below, so the downlinks do not wait for the browsers.
         transaction.on_commit(partial(tasks.enqueue, [(row.pk, row.expected_send_at) for row in rows]))
-        emit(
+        emit_many(
             testbed,
-            "configuration.created",
-            _summary(configuration, planned),
+            [
+                Event(
+                    "configuration.created",
+                    _summary(configuration, planned),
+                    data={"configuration": configuration.pk, "nodes": [node.dev_eui for node in nodes]},
+                ),
+                Event(
+                    "configuration.scheduled",
+                    _schedule_summary(configuration, testbed, slots),
+                    data={
+                        "configuration": configuration.pk,
+                        "expected_completion_at": slots[-1].send_at.isoformat() if slots else None,
+                        "node_configurations": [
+                            {
+                                "id": row.pk,
+                                "dev_eui": node.dev_eui,
+                                "expected_send_at": row.expected_send_at.isoformat(),
+                            }
+                            for row, (node, _, _) in zip(rows, planned, strict=True)
+                        ],
+                    },
+                ),
+            ],
             actor=user,
-            data={"configuration": configuration.pk, "nodes": [node.dev_eui for node in nodes]},
         )
-        emit(
-            testbed,
-            "configuration.scheduled",
-            _schedule_summary(configuration, testbed, slots),
-            actor=user,
-            data={
-                "configuration": configuration.pk,
-                "expected_completion_at": slots[-1].send_at.isoformat() if slots else None,
-                "node_configurations": [
-                    {"id": row.pk, "dev_eui": node.dev_eui, "expected_send_at": row.expected_send_at.isoformat()}
-                    for row, (node, _, _) in zip(rows, planned, strict=True)
-                ],
-            },
-        )
+    # The caller may answer with the configuration as saved, without reading it back.
+    configuration.saved_rows = rows
     return configuration
 
 

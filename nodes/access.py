@@ -8,7 +8,7 @@ never forbidden (403) — its existence is not revealed.
 
 from __future__ import annotations
 
-from django.db.models import QuerySet
+from django.db.models import OuterRef, QuerySet, Subquery, Value
 
 from nodes.choices import Role
 from nodes.models import Membership, Testbed
@@ -21,6 +21,20 @@ def visible_testbeds(user) -> QuerySet[Testbed]:
     if user.is_staff:
         return Testbed.objects.all()
     return Testbed.objects.filter(memberships__user=user)
+
+
+def visible_testbeds_with_role(user) -> QuerySet[Testbed]:
+    """``visible_testbeds``, each carrying the user's role, read in the same query.
+
+    ``role_in`` (and so ``has_role``) then answers for that user without a query of
+    its own: one round trip less for every write that looks up a testbed and checks
+    the role.
+    """
+    testbeds = visible_testbeds(user)
+    if not getattr(user, "is_authenticated", False):
+        return testbeds
+    role = Value(Role.MANAGER) if user.is_staff else Subquery(_membership_role(user, OuterRef("pk")))
+    return testbeds.annotate(role_user_id=Value(user.pk), user_role=role)
 
 
 def testbeds_with_role(user, role: str) -> QuerySet[Testbed]:
@@ -39,8 +53,15 @@ def role_in(user, testbed: Testbed | int) -> str | None:
         return None
     if user.is_staff:
         return Role.MANAGER
+    # Read with the testbed for this very user (``visible_testbeds_with_role``).
+    if getattr(testbed, "role_user_id", None) == user.pk:
+        return testbed.user_role
     testbed_id = testbed if isinstance(testbed, int) else testbed.pk
-    return Membership.objects.filter(user=user, testbed_id=testbed_id).values_list("role", flat=True).first()
+    return _membership_role(user, testbed_id).first()
+
+
+def _membership_role(user, testbed_id):
+    return Membership.objects.filter(user=user, testbed_id=testbed_id).values_list("role", flat=True)[:1]
 
 
 def has_role(user, testbed: Testbed | int, role: str) -> bool:

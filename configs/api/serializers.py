@@ -59,7 +59,7 @@ class NodeConfigurationSerializer(serializers.ModelSerializer):
 class ConfigurationSerializer(serializers.ModelSerializer):
     testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
     created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
-    node_configurations = NodeConfigurationSerializer(many=True, read_only=True)
+    node_configurations = NodeConfigurationSerializer(source="node_rows", many=True, read_only=True)
     expected_completion_at = serializers.SerializerMethodField(
         help_text="When the last downlink is expected on air, by the gateway's duty-cycle pacing."
     )
@@ -89,13 +89,13 @@ class ConfigurationSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(OpenApiTypes.DATETIME)
     def get_expected_completion_at(self, obj):
-        end = expected_completion(obj.node_configurations.all())
+        end = expected_completion(obj.node_rows)
         return None if end is None else serializers.DateTimeField().to_representation(end)
 
     @extend_schema_field({"type": "object", "additionalProperties": {"type": "integer"}})
     def get_progress(self, obj) -> dict:
         counts = dict.fromkeys(State.values, 0)
-        for row in obj.node_configurations.all():
+        for row in obj.node_rows:
             counts[row.state] += 1
         return counts
 
@@ -109,7 +109,7 @@ class CancelResultSerializer(serializers.Serializer):
 class ConfigurationRequestSerializer(serializers.Serializer):
     """A request to light one node, or several in order with a step per parameter."""
 
-    testbed = VisibleTestbedField()
+    testbed = VisibleTestbedField(with_role=True)  # the view checks the operator role next
     modulation = serializers.ChoiceField(choices=Modulation.choices)
     nodes = serializers.ListField(
         child=EUISerializerField(),

@@ -60,7 +60,7 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
         configuration = services.create_configuration(
             testbed=testbed, user=request.user, nodes=[found[eui] for eui in dev_euis], **data
         )
-        configuration = self.get_queryset().get(pk=configuration.pk)
+        # The configuration as the service saved it, rows included: nothing to read back.
         return Response(self.get_serializer(configuration).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(request=None, responses={200: CancelResultSerializer})

@@ -123,3 +123,55 @@ def test_the_lights_of_a_testbed_show_each_nodes_current_and_pending_light(clien
     assert lights["node-1"]["pending"]["frequency_hz"] == 900
     assert lights["node-2"]["current"] is None and lights["node-2"]["pending"] is None
     assert client_for(users["outsider"]).get("/api/v1/testbeds/lab-a/lights/").status_code == 404
+
+
+def test_the_answer_to_a_post_is_the_configuration_as_saved(client_for, users, nodes):
+    # The POST answers from the rows it has just written; a later read must show the same.
+    client = client_for(users["operator"])
+    response = post(
+        client,
+        modulation="sin",
+        nodes=[n.dev_eui for n in nodes],
+        frequency_hz=100,
+        amplitude_pct=40,
+        step={"frequency_hz": 10, "phase_deg": 30},
+        note="as saved",
+    )
+    assert response.status_code == 201, response.content
+    body = response.json()
+    assert client.get(f"/api/v1/configurations/{body['id']}/").json() == body
+
+
+def test_a_post_of_one_node_takes_eight_queries(client_for, users, nodes):
+    # Token or session user, testbed with the role, nodes; then in the transaction the
+    # testbed lock, the clash check, the configuration, the pacing, the rows and the
+    # trace events (one INSERT). The answer is built without reading anything back.
+    from django.db import connection
+    from django.test.utils import CaptureQueriesContext
+
+    client = client_for(users["operator"])
+    with CaptureQueriesContext(connection) as queries:
+        response = post(client, modulation="pwm", nodes=[nodes[0].dev_eui], frequency_hz=700, duty_cycle_pct=50)
+    assert response.status_code == 201, response.content
+    statements = [q["sql"] for q in queries.captured_queries if not q["sql"].startswith(("SAVEPOINT", "RELEASE"))]
+    assert len(statements) == 8, "\n".join(statements)  # force_authenticate: no token query here
+
+
+def test_a_fingerprint_a_node_is_leaving_is_free_again(client_for, users, nodes):
+    client = client_for(users["operator"])
+    first, second = nodes[0].dev_eui, nodes[1].dev_eui
+    assert post(client, modulation="pwm", nodes=[first], frequency_hz=500, duty_cycle_pct=50).status_code == 201
+    moved = post(client, modulation="pwm", nodes=[first], frequency_hz=600, duty_cycle_pct=50)
+    assert moved.status_code == 201
+    # node-1 is about to show 600 Hz: 500 Hz is free for node-2 ...
+    assert post(client, modulation="pwm", nodes=[second], frequency_hz=500, duty_cycle_pct=50).status_code == 201
+    # ... and 600 Hz is not, until node-1's move fails; then node-1 intends 500 Hz again.
+    assert (
+        post(client, modulation="pwm", nodes=[nodes[2].dev_eui], frequency_hz=600, duty_cycle_pct=50).status_code == 400
+    )
+    NodeConfiguration.objects.filter(pk=moved.json()["node_configurations"][0]["id"]).update(
+        state=State.FAILED, reason="no report from node"
+    )
+    assert (
+        post(client, modulation="pwm", nodes=[nodes[2].dev_eui], frequency_hz=600, duty_cycle_pct=50).status_code == 201
+    )

@@ -164,7 +164,9 @@ def test_the_delivery_tasks_leave_before_the_trace_events_are_pushed(
     # The downlinks must not wait for the browsers: commit hooks run in order.
     happened = []
     monkeypatch.setattr(tasks, "_send", lambda task, pk, at, producer=None: happened.append("task"))
-    monkeypatch.setattr("vlp_site.trace.services._push", lambda testbed_id, payload: happened.append(payload["kind"]))
+    monkeypatch.setattr(
+        "vlp_site.trace.services._push", lambda testbed_id, payloads: happened.extend(p["kind"] for p in payloads)
+    )
     with django_capture_on_commit_callbacks(execute=True):
         create_configuration(
             testbed=testbed,

@@ -3,7 +3,7 @@ from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
-from nodes.access import visible_testbeds
+from nodes.access import visible_testbeds, visible_testbeds_with_role
 from nodes.choices import Role
 from nodes.eui import normalize_eui
 from nodes.models import Membership, Node, Testbed
@@ -28,13 +28,19 @@ class EUISerializerField(serializers.CharField):
 
 @extend_schema_field(OpenApiTypes.STR)
 class VisibleTestbedField(serializers.SlugRelatedField):
-    """A testbed named by slug, among those the requesting user may see."""
+    """A testbed named by slug, among those the requesting user may see.
 
-    def __init__(self, **kwargs):
+    ``with_role``: the testbed comes with the user's role in it (``has_role`` then
+    needs no query), for requests that check the role next.
+    """
+
+    def __init__(self, *, with_role: bool = False, **kwargs):
+        self.with_role = with_role
         super().__init__(slug_field="slug", **kwargs)
 
     def get_queryset(self):
-        return visible_testbeds(self.context["request"].user)
+        user = self.context["request"].user
+        return visible_testbeds_with_role(user) if self.with_role else visible_testbeds(user)
 
 
 class TestbedSerializer(serializers.ModelSerializer):

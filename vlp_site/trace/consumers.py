@@ -47,6 +47,11 @@ class TraceConsumer(AsyncJsonWebsocketConsumer):
     async def trace_event(self, message):
         await self.send_json({"type": "event", "event": message["event"]})
 
+    async def trace_events(self, message):
+        # Several events of one commit (``emit_many``), one frame each, in order.
+        for event in message["events"]:
+            await self.send_json({"type": "event", "event": event})
+
     @database_sync_to_async
     def _testbed(self):
         user = self.scope.get("user")

@@ -1,8 +1,10 @@
-"""emit(): the one way anything records and broadcasts a trace event."""
+"""emit() and emit_many(): the one way anything records and broadcasts trace events."""
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from channels.layers import get_channel_layer
@@ -55,22 +57,50 @@ def emit(
     The push waits for the surrounding transaction to commit, so a browser never
     sees an event whose change was rolled back.
     """
+    return emit_many(testbed, [Event(kind, message, level=level, data=data)], actor=actor)[0]
+
+
+@dataclass(frozen=True)
+class Event:
+    """One event for ``emit_many``."""
+
+    kind: str
+    message: str
+    level: str = Level.INFO
+    data: dict[str, Any] | None = None
+
+
+def emit_many(testbed, events: Sequence[Event], *, actor=None) -> list[TraceEvent]:
+    """``emit`` for several events of one testbed: one INSERT and one push, in the given order."""
     if actor is not None and not getattr(actor, "is_authenticated", False):
         actor = None
-    event = TraceEvent.objects.create(
-        testbed=testbed, kind=kind, message=message, level=level, data=data or {}, actor=actor
-    )
-    logger.log(_LOG_LEVELS.get(level, logging.INFO), "%s %s: %s", testbed.slug, kind, message)
-    payload = serialize_event(event)
-    transaction.on_commit(lambda: _push(testbed.pk, payload))
-    return event
+    rows = [
+        TraceEvent(testbed=testbed, kind=e.kind, message=e.message, level=e.level, data=e.data or {}, actor=actor)
+        for e in events
+    ]
+    # bulk_create sets the primary keys (RETURNING) on PostgreSQL and SQLite alike, and
+    # skips save()'s signal machinery, which nothing listens to for trace events.
+    rows = TraceEvent.objects.bulk_create(rows)
+    payloads = []
+    for event in rows:
+        logger.log(_LOG_LEVELS.get(event.level, logging.INFO), "%s %s: %s", testbed.slug, event.kind, event.message)
+        payloads.append(serialize_event(event))
+    transaction.on_commit(lambda: _push(testbed.pk, payloads))
+    return rows
 
 
-def _push(testbed_id: int, payload: dict[str, Any]) -> None:
+def _push(testbed_id: int, payloads: list[dict[str, Any]]) -> None:
     layer = get_channel_layer()
     if layer is None:
         return
+    # Several events of one commit travel as one channel-layer message (one Redis
+    # round trip set instead of one per event); the consumer sends them in order.
+    message = (
+        {"type": "trace.event", "event": payloads[0]}
+        if len(payloads) == 1
+        else {"type": "trace.events", "events": payloads}
+    )
     try:
-        group_send(layer, group_name(testbed_id), {"type": "trace.event", "event": payload})
+        group_send(layer, group_name(testbed_id), message)
     except Exception:  # a dead channel layer must not undo the change the event reports
-        logger.exception("could not push trace event %s to the live trace", payload["id"])
+        logger.exception("could not push trace event(s) %s to the live trace", [p["id"] for p in payloads])

@@ -9,7 +9,7 @@ from rest_framework.authtoken.models import Token
 
 from nodes.models import Membership, Testbed
 from vlp_site.asgi import application
-from vlp_site.trace.services import emit
+from vlp_site.trace.services import Event, emit, emit_many
 
 pytestmark = pytest.mark.django_db(transaction=True)
 ORIGIN = (b"origin", b"http://127.0.0.1:8000")
@@ -101,3 +101,16 @@ async def test_a_bad_token_is_treated_as_anonymous():
     communicator = connect("/ws/testbeds/lab-a/trace/", "not-a-token")
     connected, _ = await communicator.connect()
     assert not connected
+
+
+async def test_events_emitted_together_arrive_one_frame_each_in_order():
+    testbed, member_token, _ = await setup_world()
+    communicator = connect("/ws/testbeds/lab-a/trace/", member_token)
+    assert (await communicator.connect())[0]
+    for _ in range(3):
+        await communicator.receive_json_from()  # the backlog
+    await sync_to_async(emit_many)(testbed, [Event("x.first", "one"), Event("x.second", "two")])
+    first = await communicator.receive_json_from(timeout=2)
+    second = await communicator.receive_json_from(timeout=2)
+    assert (first["type"], first["event"]["kind"], second["event"]["kind"]) == ("event", "x.first", "x.second")
+    await communicator.disconnect()

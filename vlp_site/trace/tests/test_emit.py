@@ -39,3 +39,28 @@ def test_an_anonymous_actor_is_recorded_as_the_system(testbed):
     from django.contrib.auth.models import AnonymousUser
 
     assert emit(testbed, "x.y", "m", actor=AnonymousUser()).actor is None
+
+
+def test_events_emitted_together_are_one_insert_and_one_push_in_order(
+    testbed, users, django_capture_on_commit_callbacks
+):
+    from django.db import connection
+    from django.test.utils import CaptureQueriesContext
+
+    from vlp_site.trace.services import Event, emit_many
+
+    with mock.patch("vlp_site.trace.services.get_channel_layer") as layer:
+        layer.return_value.group_send = mock.AsyncMock()
+        with CaptureQueriesContext(connection) as queries, django_capture_on_commit_callbacks(execute=True):
+            events = emit_many(
+                testbed, [Event("a.one", "first"), Event("a.two", "second", level="warning")], actor=users["manager"]
+            )
+    assert len([q for q in queries.captured_queries if q["sql"].startswith("INSERT")]) == 1
+    assert [e.pk for e in events] == sorted(e.pk for e in events) and all(e.pk for e in events)
+    ((group, message),) = [call.args for call in layer.return_value.group_send.call_args_list]
+    assert message["type"] == "trace.events"
+    assert [(e["kind"], e["level"], e["actor"]) for e in message["events"]] == [
+        ("a.one", "info", "manager"),
+        ("a.two", "warning", "manager"),
+    ]
+    assert [e["id"] for e in message["events"]] == [e.pk for e in events]
