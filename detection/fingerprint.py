@@ -62,6 +62,13 @@ CROSSING_HYSTERESIS = 0.15
 ALIASED_HARMONICS_MIN_ROWS = 32
 MIN_DEPTH = 0.12
 MIN_R2 = 0.65
+# A clipped profile's flat tops and sharp dips are further from three harmonics.
+MIN_R2_CLIPPED = 0.55
+# The profile's rows reach this share of the radius from the centre; on a clipped
+# node, only the second share: an overexposed node's radius reads a little large,
+# and its rows near the rim mix in the dark beyond it, which pulls the period off.
+PROFILE_REACH = 0.92
+CLIPPED_PROFILE_REACH = 0.8
 MIN_ROWS = 8
 PWM_SQUARENESS = 0.72
 SUBHARMONIC_GAIN = 0.08
@@ -82,11 +89,16 @@ class StripeReading:
     duty_range: tuple[float, float] | None = None
 
 
+def _profile_rows(cy: float, radius: float, reach: float, height: int) -> tuple[int, int]:
+    """The rows (first, end) within ``reach`` of the radius from the centre, in the frame."""
+    return max(0, int(math.ceil(cy - reach * radius))), min(height, int(math.floor(cy + reach * radius)) + 1)
+
+
 def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_share: float = 0.6) -> np.ndarray:
-    """Mean of the central ``width_share`` of each chord of the circle, for the rows inside it."""
+    """Mean of the central ``width_share`` of each chord of the circle, for its rows
+    within ``PROFILE_REACH`` of the centre."""
     h, w = gray.shape
-    r0 = max(0, int(math.ceil(cy - 0.92 * radius)))
-    r1 = min(h, int(math.floor(cy + 0.92 * radius)) + 1)
+    r0, r1 = _profile_rows(cy, radius, PROFILE_REACH, h)
     if r1 - r0 < 1:
         return np.empty(0)
     # The columns of the widest chord (a pixel more each side, against rounding).
@@ -107,6 +119,10 @@ def read_stripes(
     if camera is None or not camera.row_time_us:
         return StripeReading(None, "no_row_time")
     prof = row_profile(gray, det.cx, det.cy, det.radius)
+    if prof.size and prof.max() >= SATURATED_DN:
+        first, _ = _profile_rows(det.cy, det.radius, PROFILE_REACH, gray.shape[0])
+        r0, r1 = _profile_rows(det.cy, det.radius, CLIPPED_PROFILE_REACH, gray.shape[0])
+        prof = prof[r0 - first : r1 - first]
     n = prof.size
     if n < MIN_ROWS:
         return StripeReading(None, "too_few_periods")
@@ -119,9 +135,10 @@ def read_stripes(
     if depth < MIN_DEPTH or hi - lo < 6.0:
         return StripeReading(None, "washed_out", 0.0, depth)
     # The periodogram on a grid 8 times finer than 1/n (zero-padded FFT), its
-    # harmonic sum's peak: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k.
+    # harmonic sum's peak: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k (folded
+    # back past the Nyquist limit on a long profile).
     size = 1 << int(math.ceil(math.log2(8 * n)))
-    f = harmonic_peak(np.fft.rfft(y, size), n, size)
+    f = harmonic_peak(np.fft.rfft(y, size), n, size, _aliased(n))
     if f < 0:
         return StripeReading(None, "too_few_periods")
     if f * n < 0.8 * MIN_PERIODS:
@@ -131,7 +148,7 @@ def read_stripes(
     r2 = float(explained / total) if total > 0 else 0.0  # y has no mean left
     if periods < MIN_PERIODS:
         return StripeReading(None, "too_few_periods", periods, depth, r2)
-    if r2 < MIN_R2:
+    if r2 < (MIN_R2_CLIPPED if hi >= SATURATED_DN else MIN_R2):
         return StripeReading(None, "not_periodic", periods, depth, r2)
     if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
         return StripeReading(None, "too_few_periods", periods, depth, r2)
@@ -152,7 +169,8 @@ def read_stripes(
     elif camera.exposure_us:
         e = float(camera.exposure_us) / (period_rows * float(camera.row_time_us))
         duty_range = _duty_range(duty, e, saturated=hi >= SATURATED_DN)
-        duty = _unblur_duty(duty, e, lo, hi, bg)
+        if hi < SATURATED_DN:  # a clipped top hides the on level the dip's depth is read against
+            duty = _unblur_duty(duty, e, lo, hi, bg)
     frequency = 1e6 / (period_rows * float(camera.row_time_us))
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))

@@ -62,11 +62,12 @@ def levels_and_detrended(prof, lo_index, hi_index, basis):
 
 
 @njit(cache=True)
-def harmonic_peak(spectrum, n, size):
+def harmonic_peak(spectrum, n, size, aliased):
     """The frequency (cycles per row) of the peak of the harmonic-weighted
     periodogram (bin k's power + 1/2 of bin 2k's + 1/3 of bin 3k's) over 1/n … 0.45
     cycles per row, refined by a parabola through the peak bin of the plain power;
-    -1 when fewer than 3 bins are in that range.
+    -1 when fewer than 3 bins are in that range. With ``aliased``, a harmonic past
+    the Nyquist limit counts at the bin the rows fold it to (as the fit counts it).
 
     ``spectrum`` is the rFFT of the profile (``n`` values) zero-padded to ``size``.
     """
@@ -85,10 +86,14 @@ def harmonic_peak(spectrum, n, size):
             continue
         usable += 1
         value = power[k]
-        if 2 * k < m:
-            value += 0.5 * power[2 * k]
-        if 3 * k < m:
-            value += (1.0 / 3.0) * power[3 * k]
+        for h, weight in ((2, 0.5), (3, 1.0 / 3.0)):
+            j = h * k
+            if j >= m and aliased:
+                j = j % size
+                if j >= m:
+                    j = size - j
+            if j < m:
+                value += weight * power[j]
         if value > best_value:
             best_value, best = value, k
     if usable < 3:
@@ -252,7 +257,7 @@ def warm_up(basis: np.ndarray) -> None:
     prof = chord_means(np.zeros((n, 4), np.uint8), 0, 0, 4, 2.0, 2.0, float(n), 0.6)
     prof = np.arange(float(n))
     lo, hi, y = levels_and_detrended(prof, 0, n - 1, basis)
-    harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n)
+    harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n, False)
     refine_frequency(y, basis, 0.1, np.ones(5), False)
     duty_and_squareness(prof, 2, lo, hi)
     midline_crossings(prof, lo, hi, 0.15)

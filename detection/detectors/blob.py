@@ -69,6 +69,9 @@ SPLIT_KERNEL_MAX_PX = 30_000
 # A candidate peaking here is clipped; refused, it is measured again at
 # ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
 CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips below 255 in gray
+# Rows at each end of a band left out of its second straightness test (the corners).
+STRAIGHT_TRIM = 0.2
+SOLID_BAND_ROWS = 0.9  # share of its rows a band's rim points must cover to be solid
 # Circles closer than this share of their radii's sum overlap too much to be two nodes.
 OVERLAP = 0.75
 # A node inside the frame with this many rim points per pixel of radius has a radius
@@ -120,6 +123,8 @@ class BlobDetector:
     max_rel_rms: float = 0.05
     max_abs_rms: float = 0.75
     min_inliers: float = 0.75
+    min_inliers_at_edge: float = 0.85  # for a candidate the frame's border cuts
+    min_sliver_px: float = 5.0  # least extent of such a candidate away from that border
     max_edge_sigma: float = 2.15
     # A large node of a high-resolution photograph may be blurred over more pixels
     # (a reflection stays far softer: its blur grows with its size too).
@@ -401,6 +406,15 @@ class BlobDetector:
             return "no fit"
         if not self._good(fit, frame):
             return "not a circle"
+        # Cut by the frame, a panel's corner leaves two straight sides that a circle
+        # follows but loosely; a node's arc stays on its circle there too.
+        cut = (c.x0 <= 0, c.y0 <= 0, c.x1 >= frame.w, c.y1 >= frame.h)  # left, top, right, bottom
+        if fit.inliers < self.min_inliers_at_edge and any(cut):
+            return "not a circle"
+        # A sliver along the border is too little of anything to fit its radius.
+        reach = (c.x_max + 1.0, c.y_max + 1.0, frame.w - c.x_min, frame.h - c.y_min)
+        if any(is_cut and extent < self.min_sliver_px for is_cut, extent in zip(cut, reach, strict=True)):
+            return "mostly outside the frame"
         if c.sigma > max(self.max_edge_sigma, self.max_edge_sigma_rel * fit.r):
             return "soft rim"  # a reflection or an out-of-focus glow
         if c.sigma < self.min_edge_sigma:
@@ -436,7 +450,7 @@ class BlobDetector:
             return "mostly outside the frame"
         # A band that spans less than the circle's height may be a tube: its ends are
         # straight where a node's are arcs.
-        if not allow_straight and c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit):
+        if not allow_straight and c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit, trim=not partial):
             return "straight ends"
         if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
             return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely
@@ -464,10 +478,27 @@ class BlobDetector:
         return (fit.r + amp) / (fit.r - amp) > 1.2 + 1.5 / fit.r
 
     @staticmethod
-    def _straight(c: _Candidate, fit: Fit) -> bool:
-        """True when each side's rim points lie on a line better than on the circle."""
+    def _straight(c: _Candidate, fit: Fit, trim: bool = True) -> bool:
+        """True when each side's rim points lie on a line better than on the circle,
+        all of them or (``trim``, for a solid band tall enough for its circle to bend
+        the middle rows by a pixel) those of its middle rows: a panel's rounded
+        corners bend the ends of its sides as an arc would. The stripes of a node
+        have gaps between them, and stay judged whole."""
+        if BlobDetector._sides_straight(c.xs, c.ys, fit):
+            return True
+        span = c.y_max - c.y_min
+        # Only where the circle bends the middle rows by a pixel or more can a line tell.
+        if not trim or (0.5 - STRAIGHT_TRIM) ** 2 * span * span / (2.0 * fit.r) < 1.0:
+            return False
+        if np.unique(c.ys).size < SOLID_BAND_ROWS * (span + 1):
+            return False
+        middle = (c.ys >= c.y_min + STRAIGHT_TRIM * span) & (c.ys <= c.y_max - STRAIGHT_TRIM * span)
+        return BlobDetector._sides_straight(c.xs[middle], c.ys[middle], fit)
+
+    @staticmethod
+    def _sides_straight(xs: np.ndarray, ys: np.ndarray, fit: Fit) -> bool:
         # Per side (left, right): inliers, RMS off their best line, RMS off the circle.
-        sides = kernels.side_straightness(c.xs, c.ys, fit.cx, fit.cy, fit.r).tolist()
+        sides = kernels.side_straightness(xs, ys, fit.cx, fit.cy, fit.r).tolist()
         verdicts = [line < 0.8 * circle for n, line, circle in sides if n >= 6]
         return bool(verdicts) and all(verdicts)
 

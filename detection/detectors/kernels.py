@@ -173,8 +173,9 @@ def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w
     Each row kept (contrast over the window's local background at least
     ``min_contrast`` and 30 % of the window's peak contrast) is cut at ``cut`` of its
     height (a half for a blurred step): its first and last pixel at or above it, interpolated to sub-pixel
-    towards the neighbour below; ends at the window's edge or the frame's border
-    are dropped. Returns the window peaks, then per point (left before right, in
+    towards the neighbour below; ends at the window's edge, at the frame's border or
+    against the candidate's mask (a neighbour set to the background, where the coarse
+    mask fell short of the light) are dropped. Returns the window peaks, then per point (left before right, in
     row order): x, y, rim blur σ (a blurred step's height over ±``step`` px divided
     by its slope·√2π) and the candidate it belongs to.
     """
@@ -234,6 +235,8 @@ def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w
                         continue
                     below, out = last + 1, 1
                 dark, lit = v[below], v[below - out]
+                if dark == local:
+                    continue  # the run ends where the candidate's mask does, not at a rim
                 rise = max(lit - dark, tiny)
                 frac = min(max((t - dark) / rise, F32(0.0)), F32(1.0))
                 xs[n] = below - lo + box_x0[c] - out * np.float64(frac)

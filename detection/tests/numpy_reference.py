@@ -160,6 +160,9 @@ def rim_points_reference(flats, boxes, min_contrast, w, step, cut=0.5):
     last = above[np.maximum(above.searchsorted(end) - 1, 0)]
     lok = keep & (first > start) & (row_x0 + (first - 1 - start) > 0)
     rok = keep & (last < end - 1) & (row_x0 + (last + 1 - start) < w - 1)
+    # Not where the run meets the mask (a neighbour set to the background exactly).
+    lok &= v[np.maximum(first - 1, 0)] != local
+    rok &= v[np.minimum(last + 1, v.size - 1)] != local
     ok = np.array([lok, rok]).T.ravel()
     below = np.array([first - 1, last + 1]).T.ravel()[ok]
     out = np.array([-np.ones_like(first), np.ones_like(first)]).T.ravel()[ok]
@@ -287,16 +290,21 @@ def spectrum_reference(y: np.ndarray, oversample: int = 8) -> tuple[np.ndarray, 
     return np.arange(power.size) / size, power
 
 
-def harmonic_peak_reference(y):
-    """The harmonic-sum periodogram peak of a detrended profile (cycles per row), or -1."""
+def harmonic_peak_reference(y, aliased=False):
+    """The harmonic-sum periodogram peak of a detrended profile (cycles per row), or -1
+    (``aliased``: harmonics past the Nyquist limit at the bins they fold to)."""
     n = y.size
     freqs, power = spectrum_reference(y)
     (usable,) = ((freqs >= 1.0 / n) & (freqs <= 0.45)).nonzero()
     if usable.size < 3:
         return -1.0
     harmonic = power[usable].copy()
+    size = 2 * (power.size - 1)
     for k, weight in ((2, 0.5), (3, 1.0 / 3.0)):
         idx = k * usable
+        if aliased:
+            idx = idx % size
+            idx = np.where(idx >= power.size, size - idx, idx)
         ok = idx < power.size
         harmonic[ok] += weight * power[idx[ok]]
     i = int(usable[int(harmonic.argmax())])

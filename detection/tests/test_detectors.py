@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from detection.camera import Pose
-from detection.detectors import available, get_detector
+from detection.detectors import available, blob, get_detector
 from detection.detectors.base import make_detection
 from detection.detectors.blob import BlobDetector
 from detection.detectors.circles import fit_circle, fit_circles
@@ -218,3 +218,17 @@ def test_blob_keeps_one_of_two_overlapping_circles():
     far = make_detection(420.0, 375.0, 8.0, 0.36, 640, 480, points=40)
     kept = BlobDetector(same_size_nodes=False)._suppress(frame, [b, far, a])
     assert kept == [a, far]
+
+
+@pytest.mark.parametrize(
+    ("half_long", "half_short", "angle", "level"), [(0.04, 0.02, 0.05, 900.0), (0.05, 0.025, 0.1, 900.0)]
+)
+def test_blob_refuses_a_small_panel_whose_rounded_corners_mimic_arcs(half_long, half_short, angle, level, monkeypatch):
+    image, _, _ = frames.render(
+        [frames.panel(0.1, 0.05, half_long, half_short, angle=angle)],
+        level=level,
+        cam=frames.camera(exposure_us=2000.0),
+    )
+    assert BlobDetector().detect(image) == []
+    monkeypatch.setattr(blob, "STRAIGHT_TRIM", 0.0)  # the sides' straightness judged on all their rows
+    assert len(BlobDetector().detect(image)) == 1

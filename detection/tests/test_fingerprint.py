@@ -48,7 +48,7 @@ def test_it_answers_unknown_when_fewer_than_two_periods_cross_the_node():
     readings = [reading(NodeLight("A", 0.0, 0.0, "pwm", 300.0, 0.5), phase=p) for p in (0.0, 0.2, 0.4, 0.6, 0.8)]
     reasons = {r.reason for r in readings if r is not None}
     assert "too_few_periods" in reasons
-    assert reasons <= {"too_few_periods", "washed_out"}
+    assert reasons <= {"too_few_periods", "washed_out", "not_periodic"}  # unknown, never a guess
 
 
 def test_it_answers_unknown_when_a_long_exposure_washes_the_stripes_out():

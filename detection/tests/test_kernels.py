@@ -87,6 +87,19 @@ def test_rim_points_match_the_numpy_reference(seed):
     assert 5 not in set(group.tolist())
 
 
+def test_a_run_that_ends_against_the_candidates_mask_gives_no_rim_point():
+    # One 12-px row: background 10, a lit run whose right end meets pixels the mask
+    # set to the background exactly (where the coarse mask fell short of the light).
+    local = 10.0
+    row = np.array([10.5, 11.0, 40.0, 200.0, 200.0, 200.0, 200.0, 200.0, local, local, local, local], np.float32)
+    box = [np.array([100], np.intp), np.array([50], np.intp), np.array([12], np.intp), np.array([1], np.intp)]
+    _, xs, _, _, _ = kernels.rim_points(row, *box, np.array([local]), 18.0, 640, 4, 0.5)
+    assert xs.tolist() == pytest.approx([102.406], abs=0.001)  # the left rim only
+    row[8] = 10.25  # a real dark pixel there: the right end is a rim point again
+    _, xs, _, _, _ = kernels.rim_points(row, *box, np.array([local]), 18.0, 640, 4, 0.5)
+    assert len(xs) == 2
+
+
 def test_rim_points_of_no_rows_are_empty():
     empty = np.empty(0, np.intp)
     peaks, xs, ys, blur, group = kernels.rim_points(
@@ -268,8 +281,8 @@ def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
     assert (lo, hi) == (srt[lo_i], srt[hi_i])
     np.testing.assert_allclose(y, prof - _baseline(n) @ (_baseline(n).T @ prof), atol=1e-9)
     size = 1 << math.ceil(math.log2(8 * n))
-    f = harmonic_peak(np.fft.rfft(y, size), n, size)
-    assert f == pytest.approx(ref.harmonic_peak_reference(y), rel=1e-12)
+    f = harmonic_peak(np.fft.rfft(y, size), n, size, aliased)
+    assert f == pytest.approx(ref.harmonic_peak_reference(y, aliased), rel=1e-12)
     freqs = np.array([0.05, 0.11, 0.2, 0.3])  # the upper two alias their harmonics
     np.testing.assert_allclose(
         explained_variance(y, _baseline(n), freqs, aliased), ref.explained_reference(y, freqs, aliased), rtol=1e-7
@@ -287,7 +300,7 @@ def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
 
 def test_a_profile_too_short_for_the_band_has_no_peak():
     y = np.array([1.0, -1.0])  # no bin between 1/n and 0.45 cycles a row
-    assert harmonic_peak(np.fft.rfft(y, 16), 2, 16) == -1.0 == ref.harmonic_peak_reference(y)
+    assert harmonic_peak(np.fft.rfft(y, 16), 2, 16, False) == -1.0 == ref.harmonic_peak_reference(y)
 
 
 @pytest.mark.parametrize("shape", [(64, 64), (1, 7), (2, 3), (5, 5), (130, 40), (3, 1)])
