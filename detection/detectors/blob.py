@@ -66,6 +66,7 @@ NO_POINTS = np.empty(0)
 # Windows of a split up to this many pixels are cut by one compiled call
 # (:func:`~.kernels.split_level`); above it OpenCV's vectorised passes are faster.
 SPLIT_KERNEL_MAX_PX = 30_000
+SPLIT_HALF_RES_PX = 6_000  # windows of a split above this are cut at half resolution
 # A candidate peaking here is clipped; refused, it is measured again at
 # ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
 CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips below 255 in gray
@@ -173,7 +174,7 @@ class BlobDetector:
                 det = self._verdict_near_the_top(frame, c)
             if det is not None:
                 found.append(det)
-            elif c.reject in ("not a circle", "spills out", "elongated"):
+            elif c.reject in ("not a circle", "spills out", "elongated") and not self._panel_sided(c):
                 found.extend(self._split(frame, c))
             elif c.reject == "straight ends":
                 bands.append(c)
@@ -321,31 +322,61 @@ class BlobDetector:
                     return False
         return True
 
+    def _panel_sided(self, c: _Candidate) -> bool:
+        """Straight left and right sides: a panel or a tube, not nodes joined by a halo
+        (whose sides are arcs), so not worth splitting (the split costs more than all
+        else a frame's panel needs)."""
+        return c.fit is not None and c.xs.size >= 2 * self.min_points and self._straight(c, c.fit, trim=False)
+
     def _split(self, frame: _Frame, c: _Candidate) -> list[Detection]:
         """Nodes whose halos merged into one candidate part at a higher threshold."""
         if c.area < 150:
             return []
         own = kernels.own_mask(c.label_img, c.label_array, c.scale, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1)
-        roi = cv2.GaussianBlur(frame.gray[c.y0 : c.y1, c.x0 : c.x1], (3, 3), 0)
+        roi = frame.gray[c.y0 : c.y1, c.x0 : c.x1]
+        # A large window is cut at half resolution: the glow between joined nodes is
+        # still pixels wide there, and a panel's window (the common case, never split)
+        # costs a quarter. The parts' rims are read at full resolution all the same.
+        k = 2 if roi.size > SPLIT_HALF_RES_PX else 1
+        if k == 2:
+            size = ((c.x1 - c.x0) // 2, (c.y1 - c.y0) // 2)
+            roi = cv2.resize(roi, size, interpolation=cv2.INTER_AREA)
+            own = cv2.resize(own, size, interpolation=cv2.INTER_NEAREST)
+        else:
+            roi = cv2.GaussianBlur(roi, (3, 3), 0)
         inside = roi[own > 0]
+        if inside.size == 0:
+            return []
         base = float(kernels.kth_smallest_u8(inside.reshape(1, -1), inside.size // 20))
+        closing = max(1, self.closing_rows // k)
         for share in (0.4, 0.65, 0.85):
             level = base + share * (c.peak - base)
             if roi.size <= SPLIT_KERNEL_MAX_PX:
                 # Threshold, vertical closing, 8-way labels and stats in one compiled
                 # call: OpenCV's results exactly, for a fraction of its four calls' cost.
-                count, sub, stats = kernels.split_level(roi, own, level, self.closing_rows)
+                count, sub, stats = kernels.split_level(roi, own, level, closing)
             else:  # OpenCV's vectorised passes win on a large window
                 mask = ((roi > level) & (own > 0)).astype(np.uint8)
-                mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((self.closing_rows, 1), np.uint8))
+                mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((closing, 1), np.uint8))
                 count, sub = cv2.connectedComponents(mask, connectivity=8)
                 stats = kernels.component_stats(sub, count)  # as connectedComponentsWithStats, cheaper
             # Parts of joined nodes are each a fair share of the whole, not a fragment.
             least = 0.3 * min(c.x1 - c.x0, c.y1 - c.y0)
             parts = [
-                _Candidate([i], sub, c.x0, c.y0, c.x0 + x, c.y0 + y, c.x0 + x + cw, c.y0 + y + ch, 1, area)
+                _Candidate(
+                    [i],
+                    sub,
+                    c.x0,
+                    c.y0,
+                    c.x0 + k * x,
+                    c.y0 + k * y,
+                    c.x0 + k * (x + cw),
+                    c.y0 + k * (y + ch),
+                    k,
+                    k * k * area,
+                )
                 for i, (x, y, cw, ch, area) in enumerate(stats[1:].tolist(), start=1)
-                if area >= 40 and max(cw, ch) >= least
+                if k * k * area >= 40 and k * max(cw, ch) >= least
             ]
             if len(parts) < 2:
                 continue
