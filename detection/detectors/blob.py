@@ -38,6 +38,8 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    clipped candidate refused gets a second look with its rows cut near full scale
    (far past it, half height lies out in the halo and blooming), and a band refused
    for straight ends is a node's middle stripe when its circle has the frame's node size.
+   Cut by the frame's border, a candidate must stay closer to its circle (a panel's
+   corner fits one loosely) and reach more than a sliver into the frame.
 
 OpenCV runs with Intel IPP off inside :meth:`BlobDetector.detect`: on the small
 images of steps 2–4 its dispatch costs more than the work
