@@ -1,8 +1,22 @@
 """Celery tasks of the detection app: thin, by primary key, idempotent."""
 
+import threading
+
 from celery import shared_task
+from celery.signals import worker_ready
 
 from detection import services
+from detection.pipeline import warm_up_kernels
+
+
+@worker_ready.connect
+def warm_up_detection(**_kwargs) -> threading.Thread:
+    """Compile (or load) the detector's kernels in the background as the worker
+    starts: on a fresh checkout that takes half a minute, which the first capture
+    would otherwise wait for."""
+    thread = threading.Thread(target=warm_up_kernels, name="detection-warm-up", daemon=True)
+    thread.start()
+    return thread
 
 
 @shared_task(ignore_result=True)
