@@ -48,6 +48,7 @@ images of steps 2–4 its dispatch costs more than the work
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -212,7 +213,7 @@ class BlobDetector:
         Far past full scale a node's half-height lies out in its optics' tail and
         halo, and the sensor's column blooming stretches it up and down: its outline
         there is soft and no circle. Near the clip level the rim hugs the disk."""
-        again = _Candidate(c.labels, c.label_img, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1, c.scale, c.area)
+        again = dataclasses.replace(c, reject=None)  # same pixels; _measure_all redoes the rest
         self._measure_all(frame, [again], cut=self.clipped_cut)
         det = self._verdict(frame, again)
         if det is None:
@@ -581,11 +582,11 @@ class BlobDetector:
             and d.radius <= d.cx <= w - d.radius
             and d.radius <= d.cy <= h - d.radius
         ]
-        whole = [d.radius for d in inside]
-        whole_points = [d.extra["points"] for d in inside]
-        if len(whole) < 2:
+        if len(inside) < 2:
             # One node whose whole outline was read still sets the size for bands.
-            return whole[0] if single and whole and whole_points[0] >= 3.0 * whole[0] else None
+            one = inside[0] if single and inside else None
+            return one.radius if one is not None and one.extra["points"] >= 3.0 * one.radius else None
+        whole = [d.radius for d in inside]
         ref = sorted(whole)[len(whole) // 2]
         return ref if sum(abs(r - ref) <= 0.1 * ref for r in whole) >= 2 else None
 

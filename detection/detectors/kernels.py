@@ -676,6 +676,16 @@ def warm_up() -> None:
     split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
 
 
+@njit(cache=True, inline="always")
+def _widen_box(q, x, y, x_lo, x_hi, y_hi):
+    """Grow component ``q``'s box to hold pixel (x, y), its rows met top to bottom."""
+    y_hi[q] = y
+    if x < x_lo[q]:
+        x_lo[q] = x
+    if x > x_hi[q]:
+        x_hi[q] = x
+
+
 @njit(cache=True)
 def component_stats(labels, count):
     """Per label 0 … count - 1 of a label image: left, top, width, height and area, as
@@ -692,13 +702,9 @@ def component_stats(labels, count):
         for x in range(w):
             q = labels[y, x]
             stats[q, 4] += 1
-            if x < x_lo[q]:
-                x_lo[q] = x
-            if x > x_hi[q]:
-                x_hi[q] = x
             if y < y_lo[q]:
                 y_lo[q] = y
-            y_hi[q] = y
+            _widen_box(q, x, y, x_lo, x_hi, y_hi)
     for q in range(count):
         if stats[q, 4]:
             stats[q, 0], stats[q, 1] = x_lo[q], y_lo[q]
@@ -816,11 +822,7 @@ def split_level(roi, own, level, rows):
                 x_lo[q], x_hi[q], y_lo[q], block[q] = x, x, y, key
             prov[y, x] = q
             area[q] += 1
-            y_hi[q] = y
-            if x < x_lo[q]:
-                x_lo[q] = x
-            if x > x_hi[q]:
-                x_hi[q] = x
+            _widen_box(q, x, y, x_lo, x_hi, y_hi)
             if key < block[q]:
                 block[q] = key
     # Each set's totals on its root; roots numbered in the order of their first

@@ -108,13 +108,20 @@ def test_rim_points_of_no_rows_are_empty():
     assert peaks.size == xs.size == ys.size == blur.size == group.size == 0
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_window_mask_and_background_match_the_numpy_reference(seed):
+def _random_labels(seed):
+    """A random label image and the labels of one candidate in it, at scale ``k``
+    (with k = 1 the label image is a split's sub-image, placed inside the frame)."""
     rng = np.random.default_rng(seed)
     k = [1, 2, 4][seed % 3]
     labels_img = rng.integers(0, 4, (30, 40)).astype(np.int32)
     labels = np.array([1, 3] if seed % 2 else [2], np.int32)
-    ox, oy = (8, 4) if k == 1 else (0, 0)  # a split's sub-image sits inside the frame
+    ox, oy = (8, 4) if k == 1 else (0, 0)
+    return rng, k, labels_img, labels, ox, oy
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_mask_and_background_match_the_numpy_reference(seed):
+    rng, k, labels_img, labels, ox, oy = _random_labels(seed)
     x0, y0 = int(rng.integers(0, 20)) * 1 + 3, int(rng.integers(0, 12)) + 1
     hh, ww = int(rng.integers(1, 30)), int(rng.integers(1, 40))
     roi = rng.integers(0, 256, (hh, ww)).astype(np.uint8)
@@ -340,11 +347,7 @@ def test_all_windows_at_once_match_one_window_at_a_time():
 
 @pytest.mark.parametrize("seed", range(6))
 def test_own_mask_matches_the_numpy_reference(seed):
-    rng = np.random.default_rng(seed)
-    k = [1, 2, 4][seed % 3]
-    labels_img = rng.integers(0, 4, (30, 40)).astype(np.int32)
-    labels = np.array([1, 3] if seed % 2 else [2], np.int32)
-    ox, oy = (8, 4) if k == 1 else (0, 0)
+    rng, k, labels_img, labels, ox, oy = _random_labels(seed)
     x0, y0 = int(rng.integers(0, 20)), int(rng.integers(0, 12))
     x1, y1 = x0 + int(rng.integers(1, 60)), y0 + int(rng.integers(1, 60))  # may run past the label image
     np.testing.assert_array_equal(
