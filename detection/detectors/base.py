@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from detection.detectors.kernels import green_block_means
 from detection.lights import Fingerprint
 
 
@@ -99,7 +100,6 @@ class LazyGray:
         colour = image.ndim == 3 and image.shape[2] >= 3 and image.dtype == np.uint8
         self._full = None if colour else to_gray(image)
         self._green = colour and self.shape[0] * self.shape[1] > GREEN_FOR_GRAY_PX
-        self._sampled: np.ndarray | None = None
 
     def __getitem__(self, key: tuple[slice, slice]) -> np.ndarray:
         if self._full is not None:
@@ -113,27 +113,21 @@ class LazyGray:
 
     def sparse(self, step: int) -> np.ndarray:
         """Levels of every ``step``-th pixel each way, for statistics of the whole frame
-        (a colour frame's green channel: a few per cent off its gray). Taken from the
-        :meth:`sampled` image once it exists, which is small and already in cache."""
+        (a colour frame's green channel: a few per cent off its gray)."""
         if self._full is not None:
             return self._full[::step, ::step]
-        if self._sampled is not None and step % 2 == 0:
-            return self._sampled[:: step // 2, :: step // 2]
         return self.image[::step, ::step, 1]
 
-    def sampled(self) -> tuple[np.ndarray, int]:
-        """A cheap gray image to shrink the frame from, and the frame pixels per its pixel.
-
-        A colour frame gives one pixel of each 2×2 block and its green channel only
-        (59 % of the luminance; a tinted white differs from gray by a few per cent):
-        a twelfth of the data a full conversion reads, for a candidate map that is
-        shrunk further anyway.
-        """
+    def green_quarter(self) -> np.ndarray | None:
+        """A colour frame shrunk to a quarter of its width and height, cheaply: 2×2
+        means of the green samples of every other row and column
+        (:func:`~detection.detectors.kernels.green_block_means`, read in place). Green
+        is 59 % of the luminance, and a tinted white differs from gray by a few per
+        cent: enough for a candidate map, from a twelfth of the data a full
+        conversion reads. None for a gray frame."""
         if self._full is not None:
-            return self._full, 1
-        if self._sampled is None:
-            self._sampled = np.ascontiguousarray(self.image[::2, ::2, 1])
-        return self._sampled, 2
+            return None
+        return green_block_means(self.image)
 
 
 @contextmanager

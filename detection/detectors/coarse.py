@@ -1,11 +1,12 @@
 """The blob detector's one pass over the whole frame, at reduced resolution.
 
-Everything here touches every pixel, so it runs on a shrunk copy of the frame and
-in OpenCV (the noise estimate's histogram is one compiled pass,
-:func:`~detection.detectors.kernels.neighbour_difference_median`): halving with
-``INTER_AREA`` (a plain 2×2 mean, OpenCV's fast path;
-a direct shrink by 4 or more costs several times as much), block statistics by
-further halving, then threshold, vertical closing and labelling. What it returns
+Everything here touches every pixel, so it runs on a shrunk copy of the frame, in
+compiled passes (:mod:`~detection.detectors.kernels`): a colour frame's green
+samples averaged 2×2 in place, further 2×2 halvings where the frame is large
+(OpenCV's ``INTER_AREA`` fast path), the noise estimate's histogram, block
+statistics by further halving, then threshold and vertical closing; OpenCV labels
+the regions. On a 640×480 frame the whole pass is a few small calls, where eight
+OpenCV calls and a strided copy used to cost more than their arithmetic. What it returns
 (the labelled regions standing out of the ceiling) is all the detector reads at
 full resolution, and only inside those regions.
 """
@@ -19,7 +20,7 @@ import cv2
 import numpy as np
 
 from detection.detectors.base import LazyGray
-from detection.detectors.kernels import neighbour_difference_median
+from detection.detectors.kernels import ceiling_and_excess, closed_mask, nearest_block, neighbour_difference_median
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
 
@@ -31,14 +32,16 @@ class CoarseMap:
     scale: int  # frame pixels per pixel of the shrunk frame (which may average fewer)
     excess: np.ndarray  # the shrunk frame's level above the ceiling (uint8, saturating at 0)
     noise: float  # pixel noise of the full-resolution frame, DN
-    ceiling: np.ndarray  # ceiling level under every pixel of the shrunk frame (uint8)
+    ceiling: np.ndarray  # ceiling level of blocks of the shrunk frame (uint8), see ceiling_map
     background: float  # mean ceiling level
     peak: float  # highest level above the ceiling, DN
 
     def ceiling_at(self, x: float, y: float) -> float:
         """The ceiling level at a frame position."""
-        h, w = self.ceiling.shape
-        return float(self.ceiling[min(h - 1, max(0, int(y / self.scale))), min(w - 1, max(0, int(x / self.scale)))])
+        h, w = self.excess.shape
+        bh, bw = self.ceiling.shape
+        sy, sx = min(h - 1, max(0, int(y / self.scale))), min(w - 1, max(0, int(x / self.scale)))
+        return float(self.ceiling[nearest_block(sy, h, bh), nearest_block(sx, w, bw)])
 
 
 def candidate_scale(w: int, h: int) -> int:
@@ -73,40 +76,36 @@ def pixel_noise(gray: np.ndarray, row_step: int = 6) -> float:
     return max(1.0, 1.4826 * median / math.sqrt(2.0))
 
 
-def ceiling_map(small: np.ndarray, block: int) -> tuple[np.ndarray, float]:
-    """The ceiling's level under every pixel of ``small`` (uint8) and its mean: block
-    means (``block`` rounded to a power of two), the darkest of each 3×3 blocks (so a
-    node lifting its block does not lift the map), spread back over the blocks."""
+def ceiling_map(small: np.ndarray, block: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The ceiling's level in blocks of ``small`` (uint8), ``small``'s excess over it
+    (saturating at 0), the highest excess and the ceiling's mean: block means
+    (``block`` rounded to a power of two), the darkest of each 3×3 blocks (so a node
+    lifting its block does not lift the map), spread back over ``small`` by nearest
+    neighbour (:func:`~detection.detectors.kernels.ceiling_and_excess`)."""
     h, w = small.shape
     times = max(0, min(round(math.log2(max(1, block))), int(math.log2(max(1, min(h, w))))))
-    size = 1 << times
-    hb, wb = max(1, h // size), max(1, w // size)
-    blocks = halve(small[: hb * size, : wb * size], times)
-    blocks = cv2.erode(blocks, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
-    # Nearest is enough: the map only offsets a threshold that has a wide margin.
-    return cv2.resize(blocks, (w, h), interpolation=cv2.INTER_NEAREST), float(blocks.mean())
+    return ceiling_and_excess(small, times)
 
 
 def coarse_map(gray: LazyGray) -> CoarseMap:
     """Shrink the frame and measure its noise, ceiling and brightest excess."""
     h, w = gray.shape
     scale = candidate_scale(w, h)
-    source, step = gray.sampled()
-    if step > scale:
-        source, step = gray[:, :], 1  # a small colour frame, read whole
-    small = halve(source, int(math.log2(scale // step)))
+    quarter = gray.green_quarter() if scale >= 4 else None
+    if quarter is not None:
+        small, averaged = halve(quarter, int(math.log2(scale // 4))), scale // 2  # 2×2 samples 2 px apart
+    else:
+        small, averaged = halve(gray[:, :], int(math.log2(scale))), scale  # gray, or a small colour frame
     # A mean of k×k pixels has 1/k of their noise.
-    noise = pixel_noise(small) * scale / step
-    ceiling, background = ceiling_map(small, max(2, BACKGROUND_BLOCK_PX // scale))
-    excess = cv2.subtract(small, ceiling)
-    return CoarseMap(scale, excess, noise, ceiling, background, float(excess.max()))
+    noise = pixel_noise(small) * averaged
+    ceiling, excess, peak, background = ceiling_map(small, max(2, BACKGROUND_BLOCK_PX // scale))
+    return CoarseMap(scale, excess, noise, ceiling, background, peak)
 
 
 def regions_above(coarse: CoarseMap, delta: float, closing_rows: int) -> tuple[np.ndarray, np.ndarray]:
     """Labels and stats (``cv2.connectedComponentsWithStats``) of the shrunk frame's
     pixels more than ``delta`` above the ceiling, closed vertically over
     ``closing_rows`` so thin dark stripes do not split a node."""
-    _, mask = cv2.threshold(coarse.excess, delta, 1, cv2.THRESH_BINARY)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((closing_rows, 1), np.uint8))
+    mask = closed_mask(coarse.excess, delta, closing_rows)
     _, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
     return labels, stats

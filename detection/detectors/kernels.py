@@ -8,10 +8,11 @@ stage as a single call over flat arrays: the candidate windows' smoothing,
 masking and local background, the rim crossings of all rows of all candidates,
 the batched circle fits (Kåsa + one robust Gauss–Newton step with Tukey
 weights), the rim blur and extent per candidate, the verdict's shape
-measurements, and two histogram statistics of 8-bit images (the frame's noise,
-an order statistic) that replace a sort or a partition.
+measurements, two histogram statistics of 8-bit images (the frame's noise,
+an order statistic) that replace a sort or a partition, and the coarse pass's
+shrinking, ceiling and mask (:mod:`.coarse`).
 
-The maths and thresholds are those of the NumPy versions they replace (kept as
+The maths and thresholds are those of the NumPy and OpenCV versions they replace (kept as
 references in ``detection/tests/numpy_reference.py`` and compared in
 ``detection/tests/test_kernels.py``); float32 is kept where those computed in
 float32 so the rim points agree to the last bit (the 5×5 smoothing, summed in
@@ -674,6 +675,11 @@ def warm_up() -> None:
     neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
     component_stats(np.zeros((2, 2), np.int32), 1)
     split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
+    green_block_means(np.zeros((4, 4, 3), np.uint8))
+    small = np.zeros((2, 2), np.uint8)
+    ceiling_and_excess(small, 1)
+    nearest_block(0, 2, 1)
+    closed_mask(small, 1.0, 3)
 
 
 @njit(cache=True, inline="always")
@@ -857,3 +863,111 @@ def split_level(roi, own, level, rows):
         for x in range(w):
             labels[y, x] = final[prov[y, x]]
     return count, labels, stats
+
+
+# --- the coarse pass (:mod:`.coarse`) -------------------------------------------------
+# Its OpenCV version was eight calls on a few small images plus a strided copy of
+# the green channel; their overheads and the copy's memory traffic cost more than
+# the arithmetic. These give the same bytes (tested against that version).
+
+
+@njit(cache=True)
+def green_block_means(image):
+    """2×2 means of a colour frame's green samples ``image[::2, ::2, 1]`` (8-bit,
+    rounded as OpenCV's ``INTER_AREA`` halving rounds: ``(sum + 2) >> 2``), read in
+    place: one pass over every other row, no copy of the samples."""
+    h, w = (image.shape[0] + 1) // 4, (image.shape[1] + 1) // 4
+    out = np.empty((h, w), np.uint8)
+    for y in range(h):
+        top, bottom = image[4 * y, :, 1], image[4 * y + 2, :, 1]
+        dst = out[y]
+        for x in range(w):
+            s = np.int32(top[4 * x]) + np.int32(top[4 * x + 2]) + np.int32(bottom[4 * x]) + np.int32(bottom[4 * x + 2])
+            dst[x] = (s + 2) >> 2
+    return out
+
+
+@njit(cache=True)
+def _halve_rounded(src, h, w):
+    """2×2 means of ``src[:2h, :2w]``, rounded as OpenCV's ``INTER_AREA`` halving."""
+    out = np.empty((h, w), np.uint8)
+    for y in range(h):
+        a, b = src[2 * y], src[2 * y + 1]
+        for x in range(w):
+            s = np.int32(a[2 * x]) + np.int32(a[2 * x + 1]) + np.int32(b[2 * x]) + np.int32(b[2 * x + 1])
+            out[y, x] = (s + 2) >> 2
+    return out
+
+
+@njit(cache=True)
+def ceiling_and_excess(small, times):
+    """The ceiling's blocks under ``small`` and its excess over them (as
+    :func:`~.coarse.ceiling_map` describes: ``times`` 2×2 halvings into blocks, a 3×3
+    erosion with replicated borders, spread back over ``small`` by
+    :func:`nearest_block`); returns the blocks, the excess (saturating at 0), the
+    highest excess and the blocks' mean."""
+    h, w = small.shape
+    bh, bw = max(1, h >> times), max(1, w >> times)
+    level = small
+    for t in range(times, 0, -1):  # rounded at every halving, as repeated INTER_AREA halvings are
+        level = _halve_rounded(level, bh << (t - 1), bw << (t - 1))
+    blocks = np.empty((bh, bw), np.uint8)
+    total = 0.0
+    for y in range(bh):
+        for x in range(bw):
+            m = level[y, x]
+            for yy in range(max(0, y - 1), min(bh, y + 2)):
+                for xx in range(max(0, x - 1), min(bw, x + 2)):
+                    m = min(m, level[yy, xx])
+            blocks[y, x] = m
+            total += m
+    cols = np.empty(w, np.int64)
+    for x in range(w):
+        cols[x] = nearest_block(x, w, bw)
+    excess = np.empty((h, w), np.uint8)
+    peak = np.int32(0)
+    for y in range(h):
+        brow, erow, srow = blocks[nearest_block(y, h, bh)], excess[y], small[y]
+        for x in range(w):
+            d = np.int32(srow[x]) - np.int32(brow[cols[x]])
+            d = max(d, np.int32(0))
+            erow[x] = d
+            peak = max(peak, d)
+    return blocks, excess, float(peak), total / (bh * bw)
+
+
+@njit(cache=True)
+def nearest_block(i, n, blocks):
+    """The block (of ``blocks`` over ``n`` pixels) that pixel ``i`` reads, as OpenCV's
+    ``INTER_NEAREST`` picks it: floor(i · blocks / n)."""
+    return min(int(math.floor(i * (blocks / n))), blocks - 1)
+
+
+@njit(cache=True)
+def closed_mask(excess, delta, rows):
+    """1 where ``excess`` is above ``delta`` (as ``cv2.threshold`` compares an 8-bit
+    image: above its floor), then closed along columns over ``rows`` rows (a
+    ``rows``×1 ``MORPH_CLOSE`` anchored at its middle; the frame border neither
+    adds nor removes)."""
+    h, w = excess.shape
+    level = math.floor(delta)
+    above = np.empty((h, w), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            above[y, x] = 1 if excess[y, x] > level else 0
+    a = rows // 2
+    grown = np.zeros((h, w), np.uint8)
+    for y in range(h):
+        for yy in range(max(0, y - a), min(h, y - a + rows)):
+            src = above[yy]
+            dst = grown[y]
+            for x in range(w):
+                dst[x] |= src[x]
+    out = np.ones((h, w), np.uint8)
+    for y in range(h):
+        for yy in range(max(0, y - a), min(h, y - a + rows)):
+            src = grown[yy]
+            dst = out[y]
+            for x in range(w):
+                dst[x] &= src[x]
+    return out

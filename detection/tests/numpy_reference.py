@@ -363,3 +363,31 @@ def refine_reference(
             shift = 0.5 * (lo - hi) / curve
             return float(grid[best] + shift * (grid[1] - grid[0])), float(mid - 0.25 * (lo - hi) * shift), half
     return float(grid[best]), float(explained[best]), half
+
+
+def green_block_means_reference(image: np.ndarray) -> np.ndarray:
+    """A colour frame's green samples ``image[::2, ::2, 1]`` halved by OpenCV."""
+    samples = np.ascontiguousarray(image[::2, ::2, 1])
+    h, w = samples.shape
+    return cv2.resize(samples, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+
+
+def ceiling_and_excess_reference(small: np.ndarray, times: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The coarse pass's ceiling as OpenCV calls gave it: ``times`` INTER_AREA halvings
+    into blocks, a 3×3 erosion with replicated borders; the excess over the blocks
+    spread back by INTER_NEAREST."""
+    h, w = small.shape
+    size = 1 << times
+    hb, wb = max(1, h // size), max(1, w // size)
+    blocks = small[: hb * size, : wb * size]
+    for _ in range(times):
+        blocks = cv2.resize(blocks, (blocks.shape[1] // 2, blocks.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    blocks = cv2.erode(blocks, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    excess = cv2.subtract(small, cv2.resize(blocks, (w, h), interpolation=cv2.INTER_NEAREST))
+    return blocks, excess, float(excess.max()), float(blocks.mean())
+
+
+def closed_mask_reference(excess: np.ndarray, delta: float, rows: int) -> np.ndarray:
+    """Threshold and vertical closing by OpenCV."""
+    _, mask = cv2.threshold(excess, delta, 1, cv2.THRESH_BINARY)
+    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((rows, 1), np.uint8))

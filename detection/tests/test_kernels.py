@@ -417,3 +417,32 @@ def test_split_level_matches_opencv():
         assert count == want_count
         np.testing.assert_array_equal(labels, want_labels)
         np.testing.assert_array_equal(stats[1:], want_stats[1:])  # the parts' boxes and areas
+
+
+@pytest.mark.parametrize("shape", [(480, 640), (720, 1280), (36, 20), (4, 4)])
+def test_green_block_means_match_opencvs_halving_of_the_green_samples(shape):
+    image = np.random.default_rng(shape[0]).integers(0, 256, (*shape, 3), dtype=np.uint8)
+    np.testing.assert_array_equal(kernels.green_block_means(image), ref.green_block_means_reference(image))
+
+
+@pytest.mark.parametrize(
+    ("shape", "times"), [((120, 160), 3), ((180, 320), 3), ((584, 876), 2), ((11, 13), 3), ((1, 1), 0)]
+)
+def test_the_ceiling_and_excess_match_opencvs(shape, times):
+    rng = np.random.default_rng(times + shape[1])
+    small = cv2.GaussianBlur(rng.integers(0, 256, shape, dtype=np.uint8), (5, 5), 2)  # ceiling-like, with peaks
+    got, want = kernels.ceiling_and_excess(small, times), ref.ceiling_and_excess_reference(small, times)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    assert got[2:] == want[2:]
+
+
+@pytest.mark.parametrize("rows", [1, 3, 4, 5])
+def test_the_closed_mask_matches_opencvs(rows):
+    rng = np.random.default_rng(rows)
+    excess = rng.integers(0, 60, (120, 160), dtype=np.uint8)
+    excess[rng.random(excess.shape) < 0.3] = 0  # gaps of a row or two to close
+    for delta in (0.0, 30.5, 59.0):
+        np.testing.assert_array_equal(
+            kernels.closed_mask(excess, delta, rows), ref.closed_mask_reference(excess, delta, rows)
+        )
