@@ -134,6 +134,10 @@ def read_stripes(
     # Washed out first: a flat profile has no period worth counting (or searching for).
     if depth < MIN_DEPTH or hi - lo < 6.0:
         return StripeReading(None, "washed_out", 0.0, depth)
+    # Two whole periods must be seen, not just fitted; checked before the period
+    # search, which it spares most nodes too small for their stripes.
+    if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
+        return StripeReading(None, "too_few_periods", 0.0, depth)
     # The periodogram on a grid 8 times finer than 1/n (zero-padded FFT), its
     # harmonic sum's peak: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k (folded
     # back past the Nyquist limit on a long profile).
@@ -150,8 +154,6 @@ def read_stripes(
         return StripeReading(None, "too_few_periods", periods, depth, r2)
     if r2 < (MIN_R2_CLIPPED if hi >= SATURATED_DN else MIN_R2):
         return StripeReading(None, "not_periodic", periods, depth, r2)
-    if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
-        return StripeReading(None, "too_few_periods", periods, depth, r2)
     # A pulse train seen over too few periods can pass its second harmonic off as
     # its frequency: when half the frequency explains the profile clearly better,
     # the true period is too long for this node.
