@@ -29,7 +29,9 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    only a few bright stripes. All candidates are fitted in one vectorised pass.
 4. **Grouping and splitting** — components stacked in one column whose edge points
    fit one circle are the bright stripes of one node and merge; a component that
-   is no circle is re-cut at higher levels, which parts nodes joined by their halos.
+   is no circle is re-cut at higher levels, which parts nodes joined by their halos,
+   unless it has a fixture's shape (straight sides, or its rim on a rectangle at
+   any angle): on hard frames those were nearly all the splits, and all in vain.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
    with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
    filling a fair share of itself (less when its points run down the whole disk:
@@ -81,6 +83,11 @@ OVERLAP = 0.75
 # A node inside the frame with this many rim points per pixel of radius has a radius
 # to trust for the frame's common node size (a striped node shows fewer than a whole one).
 WHOLE_NODE_POINTS = 2.0
+# A candidate with this share of its rim points on the sides of their smallest
+# enclosing rectangle (within the larger tolerance) is a fixture and is not split.
+RECTANGLE_SHARE = 0.8
+RECTANGLE_TOLERANCE_PX = 1.5
+RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
 # A band with straight-looking ends is a node's middle stripe when its circle is
 # within this share of the frame's node size.
 BAND_SIZE_TOLERANCE = 0.1
@@ -177,7 +184,7 @@ class BlobDetector:
                 det = self._verdict_near_the_top(frame, c)
             if det is not None:
                 found.append(det)
-            elif c.reject in ("not a circle", "spills out", "elongated") and not self._panel_sided(c):
+            elif c.reject in ("not a circle", "spills out", "elongated") and not self._fixture_shaped(c):
                 found.extend(self._split(frame, c))
             elif c.reject == "straight ends":
                 bands.append(c)
@@ -325,11 +332,19 @@ class BlobDetector:
                     return False
         return True
 
-    def _panel_sided(self, c: _Candidate) -> bool:
-        """Straight left and right sides: a panel or a tube, not nodes joined by a halo
-        (whose sides are arcs), so not worth splitting (the split costs more than all
-        else a frame's panel needs)."""
-        return c.fit is not None and c.xs.size >= 2 * self.min_points and self._straight(c, c.fit, trim=False)
+    def _fixture_shaped(self, c: _Candidate) -> bool:
+        """A panel or a tube, not nodes joined by a halo (whose outline is arcs), so not
+        worth splitting (the split costs more than all else a frame's panel needs):
+        straight left and right sides, or nearly all rim points on the sides of
+        their smallest enclosing rectangle, at any angle. Two joined disks touch that
+        rectangle only near their tangent points (a third to a half of their rim)."""
+        if c.xs.size < 2 * self.min_points:
+            return False
+        if c.fit is not None and self._straight(c, c.fit, trim=False):
+            return True
+        (cx, cy), (w, h), angle = cv2.minAreaRect(np.column_stack((c.xs, c.ys)).astype(np.float32))
+        tol = max(RECTANGLE_TOLERANCE_PX, RECTANGLE_TOLERANCE * min(w, h))
+        return kernels.share_on_rectangle(c.xs, c.ys, cx, cy, w, h, angle, tol) >= RECTANGLE_SHARE
 
     def _split(self, frame: _Frame, c: _Candidate) -> list[Detection]:
         """Nodes whose halos merged into one candidate part at a higher threshold."""

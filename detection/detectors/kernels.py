@@ -601,6 +601,24 @@ def side_straightness(xs, ys, cx, cy, r):
 
 
 @njit(cache=True)
+def share_on_rectangle(xs, ys, cx, cy, width, height, angle_deg, tol):
+    """Share of the points within ``tol`` of the sides of a rectangle (centre, sides
+    and rotation as ``cv2.minAreaRect`` gives them)."""
+    if xs.size == 0:
+        return 0.0
+    t = math.radians(angle_deg)
+    c, s = math.cos(t), math.sin(t)
+    hw, hh = 0.5 * width, 0.5 * height
+    near = 0
+    for i in range(xs.size):
+        dx, dy = xs[i] - cx, ys[i] - cy
+        u, v = abs(dx * c + dy * s), abs(dy * c - dx * s)
+        if min(abs(u - hw), abs(v - hh)) <= tol:
+            near += 1
+    return near / xs.size
+
+
+@njit(cache=True)
 def disk_area_rows(cx, cy, r, w, h):
     """Area of the disk inside the frame [0, w) × [0, h), summed row by row."""
     total = 0.0
@@ -669,6 +687,7 @@ def warm_up() -> None:
     share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)
     points = np.zeros(3)
     ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
+    share_on_rectangle(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
     side_straightness(points, points, 0.0, 0.0, 1.0)
     disk_area_rows(4.0, 4.0, 2.0, 8, 8)
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)

@@ -232,3 +232,46 @@ def test_blob_refuses_a_small_panel_whose_rounded_corners_mimic_arcs(half_long, 
     assert BlobDetector().detect(image) == []
     monkeypatch.setattr(blob, "STRAIGHT_TRIM", 0.0)  # the sides' straightness judged on all their rows
     assert len(BlobDetector().detect(image)) == 1
+
+
+def _rim_candidate(points: np.ndarray) -> blob._Candidate:
+    """A candidate whose rim points are ``points`` (rows' left and right ends)."""
+    c = blob._Candidate([1], np.zeros((1, 1), np.int32), 0, 0, 0, 0, 1, 1)
+    c.xs, c.ys = points[:, 0].copy(), points[:, 1].copy()
+    c.fit = fit_circle(c.xs, c.ys)
+    return c
+
+
+def _row_ends(inside, y0: int, y1: int, x0: float, x1: float) -> np.ndarray:
+    """Left and right ends of each row's run of ``inside`` (x, y -> bool), 0.05 px steps."""
+    xs = np.arange(x0, x1, 0.05)
+    ends = []
+    for y in range(y0, y1):
+        lit = xs[inside(xs, float(y))]
+        if lit.size:
+            ends += [(lit[0], y), (lit[-1], y)]
+    return np.array(ends)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.35, 0.8, 1.3])
+def test_a_panel_at_any_angle_is_fixture_shaped_and_not_split(angle):
+    c, s = np.cos(angle), np.sin(angle)
+
+    def panel(x, y):
+        u, v = (x - 100) * c + (y - 100) * s, -(x - 100) * s + (y - 100) * c
+        return (np.abs(u) <= 45) & (np.abs(v) <= 14)
+
+    assert BlobDetector()._fixture_shaped(_rim_candidate(_row_ends(panel, 40, 160, 40, 160)))
+
+
+@pytest.mark.parametrize("gap", [0.0, 6.0, 20.0])
+def test_nodes_joined_by_a_glow_are_not_fixture_shaped(gap):
+    r = 20.0
+
+    def two_disks(x, y):
+        a = (x - 60) ** 2 + (y - 60) ** 2 <= r * r
+        b = (x - 60 - 2 * r - gap) ** 2 + (y - 60) ** 2 <= r * r
+        bridge = (x >= 60) & (x <= 60 + 2 * r + gap) & (np.abs(y - 60) <= 4)  # the glow between them
+        return a | b | bridge
+
+    assert not BlobDetector()._fixture_shaped(_rim_candidate(_row_ends(two_disks, 35, 86, 30, 150)))
