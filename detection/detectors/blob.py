@@ -236,8 +236,8 @@ class BlobDetector:
         beyond them; farther pixels read as the local background), so a neighbour in
         the same row cannot lend it an edge. The windows of all candidates (which
         share one label image) are laid end to end in one flat array; smoothing and
-        masking, the rows, the fits and the blur estimates are each one call of a
-        compiled kernel (:mod:`.kernels`) for all of them.
+        masking, the rows, the fits and the blur estimates are one call of a compiled
+        kernel (:func:`.kernels.measure_windows`) for all of them.
         """
         gray, w = frame.gray, frame.w
         if not cands:
@@ -252,17 +252,12 @@ class BlobDetector:
             label_starts.append(len(labels))
         box = np.ascontiguousarray(np.array(boxes, np.intp).T)  # one row per field, contiguous
         first = cands[0]  # the candidates of one call share their label image
-        v, local = kernels.smooth_and_mask_windows(
+        local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(
             np.concatenate(grays), box[0], box[1], box[2], box[3],
             first.label_img, np.array(labels, np.int32), np.array(label_starts, np.intp),
             first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
+            max(self.min_contrast_dn, 4 * frame.noise), w, STEP, cut, 1,
         )  # fmt: skip
-        peaks, xs, ys, blur, group = kernels.rim_points(
-            v, box[0], box[1], box[2], box[3], local, max(self.min_contrast_dn, 4 * frame.noise), w, STEP, cut
-        )
-        count = len(cands)
-        rows, has = kernels.fit_circles_grouped(xs, ys, group, count, 1)
-        rim = kernels.rim_blur_and_extent(xs, ys, blur, group, count, rows, has)
         end = 0
         for c, fit, level, peak, (sigma, x_min, y_min, x_max, y_max, n) in zip(
             cands, fits_from_rows(rows, has), local.tolist(), peaks.tolist(), rim.tolist(), strict=True

@@ -255,6 +255,28 @@ def rim_points(v, box_x0, box_y0, box_w, box_h, box_local, min_contrast, frame_w
 
 
 @njit(cache=True)
+def measure_windows(
+    gray, box_x0, box_y0, box_w, box_h, label_img, label_values, label_starts, k, ox, oy, reach, fallback, taps,
+    min_contrast, frame_w, step, cut, iterations,
+):  # fmt: skip
+    """A blob detector's measurement of its candidates, its four stages in one call
+    (a call from Python costs microseconds, and the stripes of one node are merged
+    and measured again one pair at a time): :func:`smooth_and_mask_windows`,
+    :func:`rim_points`, :func:`fit_circles_grouped` and :func:`rim_blur_and_extent`.
+
+    Returns each window's background and peak, the rim points (xs, ys, laid end to
+    end by candidate), the fits (rows and flags) and the rim blur and extent rows."""
+    v, local = smooth_and_mask_windows(
+        gray, box_x0, box_y0, box_w, box_h, label_img, label_values, label_starts, k, ox, oy, reach, fallback, taps
+    )
+    peaks, xs, ys, blur, group = rim_points(v, box_x0, box_y0, box_w, box_h, local, min_contrast, frame_w, step, cut)
+    count = box_x0.size
+    rows, has = fit_circles_grouped(xs, ys, group, count, iterations)
+    rim = rim_blur_and_extent(xs, ys, blur, group, count, rows, has)
+    return local, peaks, xs, ys, rows, has, rim
+
+
+@njit(cache=True)
 def _kth_in_place(values, k):
     """The k-th smallest (from 0) of ``values`` by quickselect, reordering them: the
     element ``np.sort(values)[k]`` (compiles far faster than a sort)."""
@@ -680,6 +702,10 @@ def warm_up() -> None:
     v, local = smooth_and_mask_windows(
         np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps
     )
+    measure_windows(
+        np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps,
+        18.0, 32, 4, 0.5, 1,
+    )  # fmt: skip
     peaks, xs, ys, blur, group = rim_points(v, x0, y0, w, h, local, 18.0, 32, 4, 0.5)
     fits, has = fit_circles_grouped(xs, ys, group, 1, 1)
     rim_blur_and_extent(xs, ys, blur, group, 1, fits, has)

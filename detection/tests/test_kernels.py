@@ -446,3 +446,26 @@ def test_the_closed_mask_matches_opencvs(rows):
         np.testing.assert_array_equal(
             kernels.closed_mask(excess, delta, rows), ref.closed_mask_reference(excess, delta, rows)
         )
+
+
+def test_the_fused_measurement_is_its_four_stages():
+    rng = np.random.default_rng(11)
+    labels_img = rng.integers(0, 3, (40, 50)).astype(np.int32)
+    gray = rng.integers(0, 256, (160, 200)).astype(np.uint8)
+    boxes = [(10, 10, 40, 30), (90, 40, 36, 44)]
+    flat = np.concatenate([gray[y : y + h, x : x + w].ravel() for x, y, w, h in boxes])
+    box = np.ascontiguousarray(np.array(boxes, np.intp).T)
+    labels, starts = np.array([1, 2], np.int32), np.array([0, 1, 2], np.intp)
+    common = (labels_img, labels, starts, 4, 0, 0, 4, 21.0, RIM_TAPS)
+    local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(flat, *box, *common, 18.0, 200, 4, 0.5, 1)
+    v, want_local = kernels.smooth_and_mask_windows(flat, *box, *common)
+    want_peaks, want_xs, want_ys, blur, group = kernels.rim_points(v, *box, want_local, 18.0, 200, 4, 0.5)
+    want_rows, want_has = kernels.fit_circles_grouped(want_xs, want_ys, group, 2, 1)
+    want_rim = kernels.rim_blur_and_extent(want_xs, want_ys, blur, group, 2, want_rows, want_has)
+    for got, want in zip(
+        (local, peaks, xs, ys, rows, has, rim),
+        (want_local, want_peaks, want_xs, want_ys, want_rows, want_has, want_rim),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(got, want)
+    assert xs.size > 0
