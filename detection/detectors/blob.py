@@ -38,7 +38,8 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    thin bright stripes); and all nodes of a testbed being one luminaire under one
    ceiling, whole nodes in a frame share one radius, and no two disks overlap. A
    clipped candidate refused gets a second look with its rows cut near full scale
-   (far past it, half height lies out in the halo and blooming), and a band refused
+   (far past it, half height lies out in the halo and blooming) unless it has a
+   fixture's shape (step 4), and a band refused
    for straight ends is a node's middle stripe when its circle has the frame's node size.
    Cut by the frame's border, a candidate must stay closer to its circle (a panel's
    corner fits one loosely) and reach more than a sliver into the frame.
@@ -180,11 +181,17 @@ class BlobDetector:
         found, bands = [], []
         for c in self._group(frame, comps):
             det = self._verdict(frame, c)
+            # A fixture is worth neither a second look nor a split.
+            fixture = (
+                det is None
+                and c.reject in ("not a circle", "soft rim", "spills out", "elongated")
+                and (self._fixture_shaped(c))
+            )
             if det is None and self.clipped_cut and c.reject in ("not a circle", "soft rim") and c.peak >= CLIPPED_DN:
-                det = self._verdict_near_the_top(frame, c)
+                det = None if fixture else self._verdict_near_the_top(frame, c)
             if det is not None:
                 found.append(det)
-            elif c.reject in ("not a circle", "spills out", "elongated") and not self._fixture_shaped(c):
+            elif c.reject in ("not a circle", "spills out", "elongated") and not fixture:
                 found.extend(self._split(frame, c))
             elif c.reject == "straight ends":
                 bands.append(c)

@@ -275,3 +275,25 @@ def test_nodes_joined_by_a_glow_are_not_fixture_shaped(gap):
         return a | b | bridge
 
     assert not BlobDetector()._fixture_shaped(_rim_candidate(_row_ends(two_disks, 35, 86, 30, 150)))
+
+
+def test_a_saturated_tilted_panel_gets_neither_a_second_look_nor_a_split(monkeypatch):
+    sources = [frames.node_source(frames.THREE_NODES[0]), frames.panel(0.2, -0.1, 0.12, 0.05, angle=0.6)]
+    image, (obj,), _ = frames.render(sources, level=2000.0, cam=frames.camera(exposure_us=2000.0))
+    looked = []
+    monkeypatch.setattr(BlobDetector, "_verdict_near_the_top", lambda self, frame, c: looked.append(c) or None)
+    monkeypatch.setattr(BlobDetector, "_split", lambda self, frame, c: looked.append(c) or [])
+    refused = []
+    verdict = BlobDetector._verdict
+
+    def spy(self, frame, c, allow_straight=False):
+        det = verdict(self, frame, c, allow_straight)
+        if det is None and c.peak >= blob.CLIPPED_DN and c.x1 - c.x0 > 80:
+            refused.append(c)
+        return det
+
+    monkeypatch.setattr(BlobDetector, "_verdict", spy)
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 1 and frames.iou(dets[0].bbox, obj["bbox"]) > 0.7
+    assert refused, "the panel was measured and refused"
+    assert not looked
