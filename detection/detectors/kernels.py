@@ -966,18 +966,21 @@ def ceiling_and_excess(small, times):
                     m = min(m, level[yy, xx])
             blocks[y, x] = m
             total += m
-    cols = np.empty(w, np.int64)
-    for x in range(w):
-        cols[x] = nearest_block(x, w, bw)
     excess = np.empty((h, w), np.uint8)
-    peak = np.int32(0)
+    ceiling = np.empty(w, np.uint8)  # one row of the ceiling, spread anew when its block row changes
+    last = -1
+    peak = np.uint8(0)
     for y in range(h):
-        brow, erow, srow = blocks[nearest_block(y, h, bh)], excess[y], small[y]
+        by = nearest_block(y, h, bh)
+        if by != last:
+            last = by
+            for x in range(w):
+                ceiling[x] = blocks[by, nearest_block(x, w, bw)]
+        erow, srow = excess[y], small[y]
+        for x in range(w):  # plain, unit-stride loops: LLVM vectorises them
+            erow[x] = srow[x] - ceiling[x] if srow[x] > ceiling[x] else 0
         for x in range(w):
-            d = np.int32(srow[x]) - np.int32(brow[cols[x]])
-            d = max(d, np.int32(0))
-            erow[x] = d
-            peak = max(peak, d)
+            peak = max(peak, erow[x])
     return blocks, excess, float(peak), total / (bh * bw)
 
 
