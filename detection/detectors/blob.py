@@ -28,7 +28,8 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    not clean: this recovers the whole circle of a node cut by the edge or showing
    only a few bright stripes. All candidates are fitted in one vectorised pass.
 4. **Grouping and splitting** — components stacked in one column whose edge points
-   fit one circle are the bright stripes of one node and merge; a component that
+   fit one circle are the bright stripes of one node and merge (a part reaching
+   beyond a neighbour's good circle is not even measured with it); a component that
    is no circle is re-cut at higher levels, which parts nodes joined by their halos,
    unless it has a fixture's shape (straight sides, or its rim on a rectangle at
    any angle): on hard frames those were nearly all the splits, and all in vain.
@@ -89,6 +90,9 @@ WHOLE_NODE_POINTS = 2.0
 RECTANGLE_SHARE = 0.8
 RECTANGLE_TOLERANCE_PX = 1.5
 RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
+# A part that fits a circle well and the circle merged with another part agree to
+# this share of the radius, in centre and in radius.
+GROUP_REACH = 0.35
 # A band with straight-looking ends is a node's middle stripe when its circle is
 # within this share of the frame's node size.
 BAND_SIZE_TOLERANCE = 0.1
@@ -297,7 +301,12 @@ class BlobDetector:
                     if gap > 1.1 * max(wa, wb) or gap < -2:
                         continue
                     key = (tuple(a.labels), tuple(b.labels))
-                    if key not in refused and (best is None or gap < best[0]):
+                    if key in refused or (best is not None and gap >= best[0]):
+                        continue
+                    if self._outside_circle(a, b) or self._outside_circle(b, a):
+                        refused.add(key)  # not worth measuring: a node and something beside it
+                        continue
+                    if best is None or gap < best[0]:
                         best = (gap, i, j, key)
             if best is None:
                 break
@@ -322,15 +331,26 @@ class BlobDetector:
                 refused.add(key)
         return comps
 
+    def _outside_circle(self, a: _Candidate, b: _Candidate) -> bool:
+        """``a`` fits a circle well and ``b`` reaches beyond it by more than the merged
+        circle may move (:meth:`_consistent`): ``b`` is no stripe of ``a``'s node.
+        Measuring the pair first would read every pixel of both (a node beside a
+        panel made most of the grouping's work on hard frames)."""
+        fit = a.fit
+        if not self._good(fit):
+            return False
+        reach = (1.0 + GROUP_REACH) * fit.r + 2 * a.scale  # the label boxes are a label pixel coarse
+        return b.x0 < fit.cx - reach or b.x1 > fit.cx + reach or b.y0 < fit.cy - reach or b.y1 > fit.cy + reach
+
     def _consistent(self, fit: Fit | None, a: _Candidate, b: _Candidate) -> bool:
         """Both parts' own fits, when they are circles, agree with the merged circle."""
         if fit is None:
             return False
         for part in (a, b):
             if self._good(part.fit):
-                if math.hypot(part.fit.cx - fit.cx, part.fit.cy - fit.cy) > 0.35 * fit.r:
+                if math.hypot(part.fit.cx - fit.cx, part.fit.cy - fit.cy) > GROUP_REACH * fit.r:
                     return False
-                if abs(part.fit.r - fit.r) > 0.35 * fit.r:
+                if abs(part.fit.r - fit.r) > GROUP_REACH * fit.r:
                     return False
         return True
 

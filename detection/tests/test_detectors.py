@@ -7,7 +7,7 @@ from detection.camera import Pose
 from detection.detectors import available, blob, get_detector
 from detection.detectors.base import make_detection
 from detection.detectors.blob import BlobDetector
-from detection.detectors.circles import fit_circle, fit_circles
+from detection.detectors.circles import Fit, fit_circle, fit_circles
 from detection.lights import NodeLight
 from detection.render.frame import Optics
 from detection.tests import frames
@@ -297,3 +297,22 @@ def test_a_saturated_tilted_panel_gets_neither_a_second_look_nor_a_split(monkeyp
     assert len(dets) == 1 and frames.iou(dets[0].bbox, obj["bbox"]) > 0.7
     assert refused, "the panel was measured and refused"
     assert not looked
+
+
+def test_a_part_beyond_a_nodes_circle_is_never_merged_with_it(monkeypatch):
+    def part(x0, y0, x1, y1, fit=None):
+        c = blob._Candidate([1], np.zeros((1, 1), np.int32), 0, 0, x0, y0, x1, y1, 4)
+        c.fit = fit
+        return c
+
+    node = part(80, 80, 120, 120, Fit(100.0, 100.0, 20.0, 0.3, 0.95, 60))
+    stripe = part(84, 120, 116, 128)  # its lower stripe, inside its circle
+    panel = part(70, 124, 200, 170)  # a panel below it, far beyond
+    detector = BlobDetector()
+    assert not detector._outside_circle(node, stripe) and not detector._outside_circle(stripe, node)
+    assert detector._outside_circle(node, panel)
+    assert not detector._outside_circle(panel, node)  # the panel is no circle to judge by
+    measured = []
+    monkeypatch.setattr(BlobDetector, "_measure", lambda self, frame, c: measured.append(c.labels))
+    detector._group(None, [node, panel])
+    assert measured == []
