@@ -13,7 +13,9 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    pixels (a colour frame is never converted whole: its green channel is sampled),
    pixels standing out of a coarse ceiling map by a noise- and frame-relative
    margin, closed vertically so thin dark stripes do not split a node, labelled
-   with ``cv2.connectedComponentsWithStats``.
+   with ``cv2.connectedComponentsWithStats``. A component shaped there like a
+   tilted panel (a rectangle neither a disk nor a node's stripe can be) is dropped
+   before its large window is read.
 2. **Edge points** — read at full resolution in each candidate's window only
    (converted to gray there, :class:`~detection.detectors.base.LazyGray`). A node's
    stripes are horizontal, so in every lit row the two ends of the run lie on the
@@ -93,6 +95,14 @@ RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
 # A part that fits a circle well and the circle merged with another part agree to
 # this share of the radius, in centre and in radius.
 GROUP_REACH = 0.35
+# A component of the shrunk frame with at least this many pixels is tested for a
+# tilted panel's shape (aspect, least tilt in radians, side tolerance in px and
+# share of the short side, share of row ends on the sides; :func:`.kernels.tilted_panels`).
+TILTED_PANEL_MIN_PX = 24
+# ... when it fills less than this share of its box: a disk fills π/4 of it, a node's
+# stripe more; a rectangle tilted by 10° or more with sides 1.5 : 1 or longer, less.
+TILTED_PANEL_MAX_FILL = 0.75
+TILTED_PANEL = (1.5, math.radians(10.0), 1.0, 0.04, 0.85)
 # A band with straight-looking ends is a node's middle stripe when its circle is
 # within this share of the frame's node size.
 BAND_SIZE_TOLERANCE = 0.1
@@ -172,7 +182,7 @@ class BlobDetector:
         delta = max(self.min_contrast_dn, 5 * small_noise, self.low_fraction * coarse.peak)
         # ``closing_rows`` frame rows, but never under 3 rows of the shrunk frame.
         labels, stats = regions_above(coarse, delta, max(3, self.closing_rows // scale))
-        comps = []
+        comps, loose = [], []
         for i, (x, y, cw, ch, area) in enumerate(stats[1:].tolist(), start=1):
             if area * scale * scale < 20 or max(cw, ch) * scale < 6:
                 continue
@@ -181,6 +191,11 @@ class BlobDetector:
             c = _Candidate([i], labels, 0, 0, x * scale, y * scale, (x + cw) * scale, (y + ch) * scale, scale)
             c.area = area * scale * scale
             comps.append(c)
+            if area >= TILTED_PANEL_MIN_PX and area < TILTED_PANEL_MAX_FILL * cw * ch:
+                loose.append(i)  # fills its box less than a disk or a stripe does: maybe tilted
+        if loose:
+            panels = self._tilted_panels(labels, stats, loose)
+            comps = [c for c in comps if c.labels[0] not in panels]
         self._measure_all(frame, comps)
         found, bands = [], []
         for c in self._group(frame, comps):
@@ -202,6 +217,13 @@ class BlobDetector:
         if self.bands_of_node_size:
             found.extend(self._bands_of_node_size(frame, bands, found))
         return self._suppress(frame, found)
+
+    def _tilted_panels(self, labels: np.ndarray, stats: np.ndarray, ids: list[int]) -> set[int]:
+        """Those of the components ``ids`` of the shrunk frame that are tilted panels,
+        told by their shape there (:func:`.kernels.tilted_panels`), so never measured
+        at full resolution: a panel's window is the largest of a frame's."""
+        ids = np.array(ids, np.intp)
+        return set(ids[kernels.tilted_panels(labels, stats, ids, *TILTED_PANEL)].tolist())
 
     def _bands_of_node_size(self, frame: _Frame, bands: list[_Candidate], found: list[Detection]) -> list[Detection]:
         """Bands refused for their straight ends that are a node's middle stripe.

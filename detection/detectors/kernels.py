@@ -714,6 +714,7 @@ def warm_up() -> None:
     points = np.zeros(3)
     ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
     share_on_rectangle(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
+    tilted_panels(np.zeros((2, 2), np.int32), np.zeros((1, 5), np.int32), np.zeros(1, np.intp), 1.5, 0.2, 1.0, 0.0, 0.8)
     side_straightness(points, points, 0.0, 0.0, 1.0)
     disk_area_rows(4.0, 4.0, 2.0, 8, 8)
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
@@ -1018,4 +1019,75 @@ def closed_mask(excess, delta, rows):
             dst = out[y]
             for x in range(w):
                 dst[x] &= src[x]
+    return out
+
+
+@njit(cache=True)
+def tilted_panels(labels, stats, ids, min_aspect, min_tilt, tol_px, tol_rel, min_share):
+    """Which of the components ``ids`` of a label image (stats as
+    ``cv2.connectedComponentsWithStats`` gives them) are tilted panels: elongated
+    (principal axes of the pixels' second moments at least ``min_aspect`` apart) at
+    a tilt of at least ``min_tilt`` (radians) from the rows and columns, with at
+    least ``min_share`` of the row ends within ``tol_px + tol_rel · short side`` of
+    the sides of the box the principal axes put round them. A node is a disk (no
+    aspect) and its stripes lie along the rows; a tilted panel is a rectangle that
+    neither is. Row ends on the image border are left out (the border cuts them)."""
+    h, w = labels.shape
+    out = np.zeros(ids.size, np.bool_)
+    for k in range(ids.size):
+        q = ids[k]
+        x0, y0, bw, bh = stats[q, 0], stats[q, 1], stats[q, 2], stats[q, 3]
+        n = 0.0
+        sx = sy = sxx = syy = sxy = 0.0
+        for y in range(y0, y0 + bh):
+            for x in range(x0, x0 + bw):
+                if labels[y, x] == q:
+                    n += 1.0
+                    sx += x
+                    sy += y
+                    sxx += x * x
+                    syy += y * y
+                    sxy += x * y
+        if n < 8:
+            continue
+        mx, my = sx / n, sy / n
+        a, b, c = sxx / n - mx * mx, sxy / n - mx * my, syy / n - my * my
+        half = math.sqrt(max(0.25 * (a - c) ** 2 + b * b, 0.0))
+        big, small = 0.5 * (a + c) + half, 0.5 * (a + c) - half
+        if small <= 0.0 or big < min_aspect * min_aspect * small:
+            continue
+        theta = 0.5 * math.atan2(2.0 * b, a - c)  # the long axis, from the x axis
+        tilt = abs(theta) % (0.5 * math.pi)
+        if min(tilt, 0.5 * math.pi - tilt) < min_tilt:
+            continue
+        ct, st = math.cos(theta), math.sin(theta)
+        # Row ends, rotated onto the principal axes.
+        us = np.empty(2 * bh)
+        vs = np.empty(2 * bh)
+        m = 0
+        for y in range(y0, y0 + bh):
+            left, right = -1, -1
+            for x in range(x0, x0 + bw):
+                if labels[y, x] == q:
+                    if left < 0:
+                        left = x
+                    right = x
+            if left < 0:
+                continue
+            for x in (left - 0.5, right + 0.5):  # the pixel's outer edge
+                if x < 0.5 or x > w - 0.5:
+                    continue
+                dx, dy = x - mx, y - my
+                us[m] = dx * ct + dy * st
+                vs[m] = dy * ct - dx * st
+                m += 1
+        if m < 8:
+            continue
+        u0, u1, v0, v1 = us[:m].min(), us[:m].max(), vs[:m].min(), vs[:m].max()
+        tol = tol_px + tol_rel * min(u1 - u0, v1 - v0)
+        near = 0
+        for i in range(m):
+            if min(us[i] - u0, u1 - us[i], vs[i] - v0, v1 - vs[i]) <= tol:
+                near += 1
+        out[k] = near >= min_share * m
     return out

@@ -277,8 +277,9 @@ def test_nodes_joined_by_a_glow_are_not_fixture_shaped(gap):
     assert not BlobDetector()._fixture_shaped(_rim_candidate(_row_ends(two_disks, 35, 86, 30, 150)))
 
 
-def test_a_saturated_tilted_panel_gets_neither_a_second_look_nor_a_split(monkeypatch):
-    sources = [frames.node_source(frames.THREE_NODES[0]), frames.panel(0.2, -0.1, 0.12, 0.05, angle=0.6)]
+def test_a_saturated_panel_gets_neither_a_second_look_nor_a_split(monkeypatch):
+    # Square to the rows, so the shrunk frame's test for a tilted panel leaves it to the verdict.
+    sources = [frames.node_source(frames.THREE_NODES[0]), frames.panel(0.2, -0.1, 0.12, 0.05, angle=0.0)]
     image, (obj,), _ = frames.render(sources, level=2000.0, cam=frames.camera(exposure_us=2000.0))
     looked = []
     monkeypatch.setattr(BlobDetector, "_verdict_near_the_top", lambda self, frame, c: looked.append(c) or None)
@@ -316,3 +317,35 @@ def test_a_part_beyond_a_nodes_circle_is_never_merged_with_it(monkeypatch):
     monkeypatch.setattr(BlobDetector, "_measure", lambda self, frame, c: measured.append(c.labels))
     detector._group(None, [node, panel])
     assert measured == []
+
+
+@pytest.mark.parametrize("angle", [0.3, 0.8, 1.2, 2.0])
+def test_a_tilted_panel_is_told_on_the_shrunk_frame_and_never_measured(monkeypatch, angle):
+    node = frames.THREE_NODES[0]
+    sources = [frames.node_source(node), frames.panel(0.2, -0.1, 0.12, 0.04, angle=angle)]
+    image, (obj,), _ = frames.render(sources, level=400.0, cam=frames.camera(exposure_us=150.0))  # striped node
+    told = []
+    tilted = BlobDetector._tilted_panels
+    monkeypatch.setattr(
+        BlobDetector,
+        "_tilted_panels",
+        lambda self, labels, stats, ids: told.append(
+            [tuple(stats[i, :4] * 4) for i in tilted(self, labels, stats, ids)]
+        )
+        or tilted(self, labels, stats, ids),
+    )
+    widest = []
+    measure = BlobDetector._measure_all
+    monkeypatch.setattr(
+        BlobDetector,
+        "_measure_all",
+        lambda self, frame, cands, cut=0.5: widest.extend(c.x1 - c.x0 for c in cands)
+        or measure(self, frame, cands, cut),
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 1 and frames.iou(dets[0].bbox, obj["bbox"]) > 0.7
+    (panels,) = told
+    assert len(panels) == 1  # the panel, not the node nor its stripes
+    x, y, w, h = panels[0]
+    assert not (x <= obj["center"][0] <= x + w and y <= obj["center"][1] <= y + h)
+    assert max(widest) < 2.5 * obj["radius"] + 16  # no window as wide as the panel was read
