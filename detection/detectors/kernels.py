@@ -728,7 +728,9 @@ def warm_up() -> None:
     closed_mask(small, 1.0, 3)
 
 
-@njit(cache=True, inline="always")
+# Not numba's inline="always": inlined in numba's IR, its array arguments were
+# reference-counted at every pixel (ten times slower); LLVM inlines it without.
+@njit(cache=True)
 def _widen_box(q, x, y, x_lo, x_hi, y_hi):
     """Grow component ``q``'s box to hold pixel (x, y), its rows met top to bottom."""
     y_hi[q] = y
