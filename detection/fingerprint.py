@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from detection.camera import Camera
-from detection.detectors.base import Detection
+from detection.detectors.base import Detection, LazyGray
 from detection.fingerprint_kernels import (
     chord_means,
+    chord_means_colour,
     duty_and_squareness,
     explained_variance,
     harmonic_peak,
@@ -94,7 +95,9 @@ def _profile_rows(cy: float, radius: float, reach: float, height: int) -> tuple[
     return max(0, int(math.ceil(cy - reach * radius))), min(height, int(math.floor(cy + reach * radius)) + 1)
 
 
-def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_share: float = 0.6) -> np.ndarray:
+def row_profile(
+    gray: np.ndarray | LazyGray, cx: float, cy: float, radius: float, width_share: float = 0.6
+) -> np.ndarray:
     """Mean of the central ``width_share`` of each chord of the circle, for its rows
     within ``PROFILE_REACH`` of the centre."""
     h, w = gray.shape
@@ -106,6 +109,9 @@ def row_profile(gray: np.ndarray, cx: float, cy: float, radius: float, width_sha
     c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
     if c1 - c0 < 2:
         return np.empty(0)
+    colour = gray.colour() if isinstance(gray, LazyGray) else None
+    if colour is not None:  # converted as it is averaged, pixel by pixel
+        return chord_means_colour(*colour, r0, r1, float(cx), float(cy), float(radius), width_share)
     return chord_means(gray[r0:r1, c0:c1], r0, c0, w, float(cx), float(cy), float(radius), width_share)
 
 

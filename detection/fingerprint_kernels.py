@@ -45,6 +45,36 @@ def chord_means(region, r0, c0, w, cx, cy, radius, width_share):
 
 
 @njit(cache=True)
+def chord_means_colour(image, green, r0, r1, cx, cy, radius, width_share):
+    """:func:`chord_means` over the rows ``r0`` … ``r1 - 1`` of a colour frame (8-bit,
+    C-contiguous BGR or BGRA), converting only the pixels it averages: to OpenCV's
+    ``COLOR_BGR2GRAY`` to the bit (its 15-bit fixed-point weights and rounding), or,
+    with ``green``, taking the green channel (as :class:`~detection.detectors.base.LazyGray`
+    reads a very large frame). Converting the whole region first cost more than the
+    profile."""
+    w = image.shape[1]
+    out = np.empty(max(r1 - r0, 0))
+    n = 0
+    for y in range(r0, r1):
+        half = width_share * math.sqrt(max(radius * radius - (y - cy) ** 2, 0.0))
+        left = int(min(max(math.floor(cx - half), 0.0), w))
+        right = int(min(max(math.ceil(cx + half) + 1.0, 0.0), w))
+        if right - left < 2:
+            continue
+        total = 0
+        if green:
+            for x in range(left, right):
+                total += image[y, x, 1]
+        else:
+            for x in range(left, right):
+                b, g, r = np.int32(image[y, x, 0]), np.int32(image[y, x, 1]), np.int32(image[y, x, 2])
+                total += (b * 3735 + g * 19235 + r * 9798 + 16384) >> 15
+        out[n] = total / (right - left)
+        n += 1
+    return out[:n]
+
+
+@njit(cache=True)
 def levels_and_detrended(prof, lo_index, hi_index, basis):
     """The profile's low and high levels (its sorted values at ``lo_index`` and
     ``hi_index``) and the profile less its projection on ``basis`` (n × 3,
@@ -255,6 +285,8 @@ def warm_up(basis: np.ndarray) -> None:
     :func:`detection.fingerprint._baseline` makes it), on tiny inputs."""
     n = basis.shape[0]
     prof = chord_means(np.zeros((n, 4), np.uint8), 0, 0, 4, 2.0, 2.0, float(n), 0.6)
+    for channels in (3, 4):  # BGR and BGRA frames
+        chord_means_colour(np.zeros((n, 4, channels), np.uint8), False, 0, n, 2.0, 2.0, float(n), 0.6)
     prof = np.arange(float(n))
     lo, hi, y = levels_and_detrended(prof, 0, n - 1, basis)
     harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n, False)

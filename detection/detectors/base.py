@@ -111,6 +111,14 @@ class LazyGray:
             region = np.ascontiguousarray(region)  # OpenCV needs each row's pixels side by side
         return cv2.cvtColor(region, cv2.COLOR_BGRA2GRAY if region.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
 
+    def colour(self) -> tuple[np.ndarray, bool] | None:
+        """The colour frame (8-bit BGR or BGRA, C-contiguous) and whether its gray is
+        its green channel, for compiled code that converts only the pixels it reads
+        (as ``self[…]`` would); None for a frame converted up front."""
+        if self._full is not None or not self.image.flags.c_contiguous:
+            return None
+        return self.image, self._green
+
     def sparse(self, step: int) -> np.ndarray:
         """Levels of every ``step``-th pixel each way, for statistics of the whole frame
         (a colour frame's green channel: a few per cent off its gray)."""

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from detection.detectors import kernels
+from detection.detectors.base import LazyGray
 from detection.detectors.blob import RIM_TAPS
 from detection.fingerprint import REFINE_OFFSETS, _baseline, row_profile
 from detection.fingerprint_kernels import (
@@ -264,6 +265,23 @@ def test_row_profile_matches_the_numpy_reference(cx, cy, radius):
     gray = rng.integers(0, 256, (80, 120)).astype(np.uint8)
     gray[30:35] = 255  # saturated rows
     np.testing.assert_array_equal(row_profile(gray, cx, cy, radius), ref.row_profile_reference(gray, cx, cy, radius))
+
+
+@pytest.mark.parametrize("channels", [3, 4])
+@pytest.mark.parametrize(("cx", "cy", "radius"), [(60.0, 40.0, 30.0), (2.0, 40.0, 15.0), (117.0, 5.0, 14.0)])
+def test_a_colour_frames_row_profile_is_that_of_its_gray(channels, cx, cy, radius):
+    rng = np.random.default_rng(channels)
+    image = rng.integers(0, 256, (80, 120, channels), dtype=np.uint8)
+    image[30:35] = 255  # saturated rows
+    gray = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY if channels == 4 else cv2.COLOR_BGR2GRAY)
+    lazy = LazyGray(image)
+    assert lazy.colour() is not None  # read by the colour kernel
+    np.testing.assert_array_equal(row_profile(lazy, cx, cy, radius), row_profile(gray, cx, cy, radius))
+    green = LazyGray(image)
+    green._green = True  # as a frame over GREEN_FOR_GRAY_PX is read
+    np.testing.assert_array_equal(
+        row_profile(green, cx, cy, radius), row_profile(image[:, :, 1].copy(), cx, cy, radius)
+    )
 
 
 def _profiles():
