@@ -33,6 +33,8 @@ class Camera:
 
     def resolved(self, width: int, height: int) -> Camera:
         """This camera with the principal point defaulted to the frame centre."""
+        if self.cx is not None and self.cy is not None:
+            return self  # frozen: nothing to copy (a copy costs microseconds a frame)
         return replace(
             self,
             cx=(width - 1) / 2.0 if self.cx is None else self.cx,
