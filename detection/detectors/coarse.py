@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from detection.detectors.base import LazyGray
-from detection.detectors.kernels import ceiling_and_excess, closed_mask, nearest_block, neighbour_difference_median
+from detection.detectors.kernels import ceiling_and_excess, ceiling_level, closed_mask, neighbour_difference_median
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
 
@@ -39,9 +39,7 @@ class CoarseMap:
     def ceiling_at(self, x: float, y: float) -> float:
         """The ceiling level at a frame position."""
         h, w = self.excess.shape
-        bh, bw = self.ceiling.shape
-        sy, sx = min(h - 1, max(0, int(y / self.scale))), min(w - 1, max(0, int(x / self.scale)))
-        return float(self.ceiling[nearest_block(sy, h, bh), nearest_block(sx, w, bw)])
+        return ceiling_level(self.ceiling, h, w, self.scale, float(x), float(y))
 
 
 def candidate_scale(w: int, h: int) -> int:

@@ -725,6 +725,7 @@ def warm_up() -> None:
     small = np.zeros((2, 2), np.uint8)
     ceiling_and_excess(small, 1)
     nearest_block(0, 2, 1)
+    ceiling_level(small, 2, 2, 4, 1.0, 1.0)
     closed_mask(small, 1.0, 3)
 
 
@@ -992,6 +993,15 @@ def nearest_block(i, n, blocks):
     """The block (of ``blocks`` over ``n`` pixels) that pixel ``i`` reads, as OpenCV's
     ``INTER_NEAREST`` picks it: floor(i · blocks / n)."""
     return min(int(math.floor(i * (blocks / n))), blocks - 1)
+
+
+@njit(cache=True)
+def ceiling_level(blocks, h, w, scale, x, y):
+    """The ceiling level at frame position (x, y) of a coarse map: its blocks over a
+    shrunk frame of h × w pixels, ``scale`` frame pixels each (one call, where the
+    two block lookups from Python were two)."""
+    sy, sx = min(h - 1, max(0, int(y / scale))), min(w - 1, max(0, int(x / scale)))
+    return float(blocks[nearest_block(sy, h, blocks.shape[0]), nearest_block(sx, w, blocks.shape[1])])
 
 
 @njit(cache=True)
