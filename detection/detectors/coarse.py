@@ -4,11 +4,12 @@ Everything here touches every pixel, so it runs on a shrunk copy of the frame, i
 compiled passes (:mod:`~detection.detectors.kernels`): a colour frame's green
 samples averaged 2×2 in place, further 2×2 halvings where the frame is large
 (OpenCV's ``INTER_AREA`` fast path), the noise estimate's histogram, block
-statistics by further halving, then threshold and vertical closing; OpenCV labels
-the regions. On a 640×480 frame the whole pass is a few small calls, where eight
-OpenCV calls and a strided copy used to cost more than their arithmetic. What it returns
-(the labelled regions standing out of the ceiling) is all the detector reads at
-full resolution, and only inside those regions.
+statistics by further halving, then threshold, vertical closing and labelling by
+runs (the mask is a few per cent ones). On a 640×480 frame the whole pass is a
+few small calls, where eight OpenCV calls and a strided copy used to cost more
+than their arithmetic. What it returns (the labelled regions standing out of the
+ceiling) is all the detector reads at full resolution, and only inside those
+regions.
 """
 
 from __future__ import annotations
@@ -20,7 +21,13 @@ import cv2
 import numpy as np
 
 from detection.detectors.base import LazyGray
-from detection.detectors.kernels import ceiling_and_excess, ceiling_level, closed_mask, neighbour_difference_median
+from detection.detectors.kernels import (
+    ceiling_and_excess,
+    ceiling_level,
+    closed_mask,
+    label_runs,
+    neighbour_difference_median,
+)
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
 
@@ -101,9 +108,9 @@ def coarse_map(gray: LazyGray) -> CoarseMap:
 
 
 def regions_above(coarse: CoarseMap, delta: float, closing_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Labels and stats (``cv2.connectedComponentsWithStats``) of the shrunk frame's
+    """Labels and stats (as ``cv2.connectedComponentsWithStats`` gives them, but for the
+    background's: :func:`~detection.detectors.kernels.label_runs`) of the shrunk frame's
     pixels more than ``delta`` above the ceiling, closed vertically over
     ``closing_rows`` so thin dark stripes do not split a node."""
-    mask = closed_mask(coarse.excess, delta, closing_rows)
-    _, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    _, labels, stats = label_runs(closed_mask(coarse.excess, delta, closing_rows))
     return labels, stats

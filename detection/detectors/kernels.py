@@ -727,6 +727,7 @@ def warm_up() -> None:
     nearest_block(0, 2, 1)
     ceiling_level(small, 2, 2, 4, 1.0, 1.0)
     closed_mask(small, 1.0, 3)
+    label_runs(small)
 
 
 # Not numba's inline="always": inlined in numba's IR, its array arguments were
@@ -1103,3 +1104,89 @@ def tilted_panels(labels, stats, ids, min_aspect, min_tilt, tol_px, tol_rel, min
                 near += 1
         out[k] = near >= min_share * m
     return out
+
+
+@njit(cache=True)
+def label_runs(mask):
+    """8-way connected components of a sparse 0/1 mask, labelled by its runs: each
+    row's runs of ones, joined to the runs of the row above that touch them (a
+    column apart at most), by union-find. Returns the label count (background
+    included), the label image (int32) and the stats of ``cv2.connectedComponentsWithStats``
+    (left, top, width, height, area; but for row 0, the background's, left at zeros).
+
+    Labels are numbered as OpenCV's block-based labelling meets the components (by
+    their first 2×2 block, row pair by row pair, as :func:`split_level` does), so
+    the results are OpenCV's exactly; for the coarse pass's masks, a few per cent
+    ones, it touches each pixel once in a tight scan where OpenCV's labelling and
+    stats pass cost several times more.
+    """
+    h, w = mask.shape
+    # Runs: row, first and last column, found by a scan for changes.
+    cap = (h * (w + 1)) // 2 + 1
+    run_y = np.empty(cap, np.int32)
+    run_a = np.empty(cap, np.int32)
+    run_b = np.empty(cap, np.int32)
+    row_start = np.empty(h + 1, np.int32)
+    n = 0
+    for y in range(h):
+        row_start[y] = n
+        src = mask[y]
+        x = 0
+        while x < w:
+            if src[x] == 0:
+                x += 1
+                continue
+            a = x
+            while x < w and src[x] != 0:
+                x += 1
+            run_y[n], run_a[n], run_b[n] = y, a, x - 1
+            n += 1
+    row_start[h] = n
+    parent = np.arange(n).astype(np.int32)
+    for y in range(1, h):
+        j, j_end = row_start[y - 1], row_start[y]
+        for i in range(row_start[y], row_start[y + 1]):
+            # Runs of the row above ending left of this one (less a column) never touch later ones either.
+            while j < j_end and run_b[j] < run_a[i] - 1:
+                j += 1
+            k = j
+            while k < j_end and run_a[k] <= run_b[i] + 1:
+                _union(parent, i, k)
+                k += 1
+    area = np.zeros(n, np.int32)
+    x_lo = np.full(n, w, np.int32)
+    x_hi = np.full(n, -1, np.int32)
+    y_lo = np.full(n, h, np.int32)
+    y_hi = np.full(n, -1, np.int32)
+    block = np.full(n, np.int64(h) * w + w, np.int64)
+    for i in range(n):
+        r = _find(parent, i)
+        area[r] += run_b[i] - run_a[i] + 1
+        x_lo[r] = min(x_lo[r], run_a[i])
+        x_hi[r] = max(x_hi[r], run_b[i])
+        y_lo[r] = min(y_lo[r], run_y[i])
+        y_hi[r] = max(y_hi[r], run_y[i])
+        block[r] = min(block[r], (run_y[i] >> 1) * w + (run_a[i] >> 1))
+    roots = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        if parent[i] == i:
+            roots[m] = i
+            m += 1
+    roots = roots[:m][np.argsort(block[roots[:m]], kind="mergesort")]
+    count = m + 1
+    final = np.zeros(n, np.int32)
+    stats = np.zeros((count, 5), np.int32)
+    for f in range(1, count):
+        r = roots[f - 1]
+        final[r] = f
+        stats[f, 0], stats[f, 1] = x_lo[r], y_lo[r]
+        stats[f, 2], stats[f, 3] = x_hi[r] - x_lo[r] + 1, y_hi[r] - y_lo[r] + 1
+        stats[f, 4] = area[r]
+    labels = np.zeros((h, w), np.int32)
+    for i in range(n):
+        f = final[_find(parent, i)]
+        row = labels[run_y[i]]
+        for x in range(run_a[i], run_b[i] + 1):
+            row[x] = f
+    return count, labels, stats

@@ -487,3 +487,21 @@ def test_the_fused_measurement_is_its_four_stages():
     ):
         np.testing.assert_array_equal(got, want)
     assert xs.size > 0
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_labelling_by_runs_matches_opencvs_labels_and_stats(seed):
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(1, 70, 2))
+    mask = (rng.random((h, w)) < rng.uniform(0.01, 0.9)).astype(np.uint8)
+    if seed == 0:
+        mask[:] = 0
+    elif seed == 1:
+        mask[:] = 1
+    elif seed == 2:  # diagonal neighbours only: 8-connected, one component per diagonal
+        mask = np.eye(max(h, w), dtype=np.uint8)[:h, :w] | np.eye(max(h, w), k=3, dtype=np.uint8)[:h, :w]
+    count, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    got_count, got_labels, got_stats = kernels.label_runs(mask)
+    assert got_count == count
+    np.testing.assert_array_equal(got_labels, labels)
+    np.testing.assert_array_equal(got_stats[1:], stats[1:])
