@@ -32,8 +32,9 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
 4. **Grouping and splitting** — components stacked in one column whose edge points
    fit one circle are the bright stripes of one node and merge (a part reaching
    beyond a neighbour's good circle is not even measured with it); a component that
-   is no circle is re-cut at higher levels, which parts nodes joined by their halos,
-   unless it has a fixture's shape (straight sides, or its rim on a rectangle at
+   is no circle (or a band whose outline is arcs, not a rectangle: two nodes side
+   by side in one glow) is re-cut at higher levels, which parts nodes joined by
+   their halos, unless it has a fixture's shape (straight sides, or its rim on a rectangle at
    any angle): on hard frames those were nearly all the splits, and all in vain.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
    with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
@@ -213,7 +214,13 @@ class BlobDetector:
             elif c.reject in ("not a circle", "spills out", "elongated") and not fixture:
                 found.extend(self._split(frame, c))
             elif c.reject == "straight ends":
-                bands.append(c)
+                # Two nodes joined side by side by their halos are a band as wide as
+                # both, its ends straight beside their joint circle; but their outline
+                # is two arcs, which a tube's or a stripe's rectangle is not.
+                parts = [] if self._rectangular(c) else self._split(frame, c)
+                found.extend(parts)
+                if not parts:
+                    bands.append(c)
         if self.bands_of_node_size:
             found.extend(self._bands_of_node_size(frame, bands, found))
         return self._suppress(frame, found)
@@ -384,8 +391,12 @@ class BlobDetector:
         rectangle only near their tangent points (a third to a half of their rim)."""
         if c.xs.size < 2 * self.min_points:
             return False
-        if c.fit is not None and self._straight(c, c.fit, trim=False):
-            return True
+        return (c.fit is not None and self._straight(c, c.fit, trim=False)) or self._rectangular(c)
+
+    def _rectangular(self, c: _Candidate) -> bool:
+        """Nearly all rim points on the sides of their smallest enclosing rectangle."""
+        if c.xs.size < 2 * self.min_points:
+            return False
         (cx, cy), (w, h), angle = cv2.minAreaRect(np.column_stack((c.xs, c.ys)).astype(np.float32))
         tol = max(RECTANGLE_TOLERANCE_PX, RECTANGLE_TOLERANCE * min(w, h))
         return kernels.share_on_rectangle(c.xs, c.ys, cx, cy, w, h, angle, tol) >= RECTANGLE_SHARE

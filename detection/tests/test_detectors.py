@@ -88,6 +88,25 @@ def test_blob_parts_two_nodes_joined_by_their_halos():
         assert best_iou(dets, o["bbox"]) > 0.6
 
 
+@pytest.mark.parametrize(("centres_m", "halo"), [(0.113, 0.3), (0.13, 0.5)])
+def test_blob_parts_two_nodes_side_by_side_in_one_glow(centres_m, halo):
+    # Their glow joins them into one band, as wide as both, whose ends look straight
+    # beside the pair's joint circle; only their outline (two arcs) tells.
+    a = NodeLight("A", -centres_m / 2, 0.0, "pwm", 1000.0, 0.5)
+    b = NodeLight("B", centres_m / 2, 0.0, "pwm", 2000.0, 0.5)
+    optics = Optics(halo_fraction=halo, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
+    image, objects, _ = frames.render(
+        [frames.node_source(a), frames.node_source(b)],
+        level=700.0,
+        optics=optics,
+        cam=frames.camera(exposure_us=3000.0),
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 2
+    for o in objects:
+        assert best_iou(dets, o["bbox"]) > 0.6
+
+
 def test_blob_is_not_fooled_by_a_panel_a_tube_or_a_soft_reflection():
     sources = [
         frames.node_source(frames.THREE_NODES[0]),
