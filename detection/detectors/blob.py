@@ -13,7 +13,7 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    pixels (a colour frame is never converted whole: its green channel is sampled),
    pixels standing out of a coarse ceiling map by a noise- and frame-relative
    margin, closed vertically so thin dark stripes do not split a node, labelled
-   with ``cv2.connectedComponentsWithStats``. A component shaped there like a
+   (by runs, :func:`~.kernels.label_runs`). A component shaped there like a
    tilted panel (a rectangle neither a disk nor a node's stripe can be) is dropped
    before its large window is read.
 2. **Edge points** — read at full resolution in each candidate's window only
@@ -34,8 +34,9 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    beyond a neighbour's good circle is not even measured with it); a component that
    is no circle (or a band whose outline is arcs, not a rectangle: two nodes side
    by side in one glow) is re-cut at higher levels, which parts nodes joined by
-   their halos, unless it has a fixture's shape (straight sides, or its rim on a rectangle at
-   any angle): on hard frames those were nearly all the splits, and all in vain.
+   their halos, unless it has a fixture's shape (straight sides, or its rim on a
+   rectangle at any angle): on hard frames those were nearly all the splits, and
+   all in vain.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
    with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
    filling a fair share of itself (less when its points run down the whole disk:
@@ -205,7 +206,7 @@ class BlobDetector:
             fixture = (
                 det is None
                 and c.reject in ("not a circle", "soft rim", "spills out", "elongated")
-                and (self._fixture_shaped(c))
+                and self._fixture_shaped(c)
             )
             if det is None and self.clipped_cut and c.reject in ("not a circle", "soft rim") and c.peak >= CLIPPED_DN:
                 det = None if fixture else self._verdict_near_the_top(frame, c)
