@@ -86,7 +86,8 @@ def ceiling_map(small: np.ndarray, block: int) -> tuple[np.ndarray, np.ndarray, 
     (saturating at 0), the highest excess and the ceiling's mean: block means
     (``block`` rounded to a power of two), the darkest of each 3×3 blocks (so a node
     lifting its block does not lift the map), spread back over ``small`` by nearest
-    neighbour (:func:`~detection.detectors.kernels.ceiling_and_excess`)."""
+    neighbour, which is enough: the map only offsets a threshold that has a wide
+    margin (:func:`~detection.detectors.kernels.ceiling_and_excess`)."""
     h, w = small.shape
     times = max(0, min(round(math.log2(max(1, block))), int(math.log2(max(1, min(h, w))))))
     return ceiling_and_excess(small, times)
