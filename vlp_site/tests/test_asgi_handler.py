@@ -1,0 +1,48 @@
+"""The HTTP side of the ASGI application: the middleware as one synchronous chain."""
+
+import json
+
+import pytest
+from asgiref.sync import iscoroutinefunction, sync_to_async
+from channels.testing import HttpCommunicator
+from django.contrib.auth import get_user_model
+from django.db import connections
+from rest_framework.authtoken.models import Token
+
+from vlp_site.asgi import application, django_asgi_app
+
+pytestmark = pytest.mark.django_db(transaction=True)
+HOST = [(b"host", b"127.0.0.1")]
+
+
+@pytest.fixture(autouse=True)
+async def _close_worker_thread_connections():
+    yield
+    await sync_to_async(connections.close_all)()
+
+
+def test_the_chain_is_synchronous():
+    # Django's own handler builds a coroutine chain, with a thread hop per middleware call.
+    assert not iscoroutinefunction(django_asgi_app._middleware_chain)
+
+
+async def test_a_request_passes_every_middleware():
+    response = await HttpCommunicator(application, "GET", "/api/v1/broker/", headers=HOST).get_response()
+    headers = {name.lower(): value for name, value in response["headers"]}
+    assert response["status"] == 401  # DRF answered: no credentials
+    assert headers[b"x-frame-options"] == b"DENY"  # XFrameOptionsMiddleware
+    assert headers[b"x-content-type-options"] == b"nosniff"  # SecurityMiddleware
+
+
+async def test_a_token_post_reaches_the_view():
+    user = await sync_to_async(get_user_model().objects.create_user)("ada", password="x")
+    token = await sync_to_async(Token.objects.create)(user=user)
+    response = await HttpCommunicator(
+        application,
+        "POST",
+        "/api/v1/configurations/",
+        body=json.dumps({"testbed": "nowhere", "modulation": "off", "nodes": ["0011223344556677"]}).encode(),
+        headers=[*HOST, (b"authorization", f"Token {token.key}".encode()), (b"content-type", b"application/json")],
+    ).get_response()
+    assert response["status"] == 400
+    assert "testbed" in json.loads(response["body"])
