@@ -11,9 +11,12 @@ other changes nothing, so duplicates and redeliveries are harmless. Every change
 that happened emits a trace event. The Celery task (``configs.tasks.deliver``) and
 the listener (``configs.uplinks``) call these functions and nothing else.
 
-A publish is claimed before it is sent: the row becomes published (and its trace
-event is pushed) in a committed transaction, then the downlink goes to the broker.
-The browser therefore always sees published before the network server's sent. If
+A publish is claimed before it is sent: the row becomes published and its trace
+event is saved in a committed transaction, and the event's push to the live trace
+is started before the downlink goes to the broker (the two travel side by side; the
+task waits for both). The network server's sent can only follow the downlink's round trip
+through the broker, the network server and the listener, so the browser sees
+published first. If
 the broker does not take the message, the row goes back to queued with the error as
 its reason and its next attempt reserved in the gateway's schedule, until the
 attempts run out.
@@ -38,6 +41,7 @@ from nodes.models import Node, Testbed
 from nodes.network_servers import NetworkServerError, get_network_server
 from vlp_site.mqtt import BrokerUnavailable, get_connection
 from vlp_site.trace.choices import Level
+from vlp_site.trace.push import overlapped
 from vlp_site.trace.services import emit
 
 logger = logging.getLogger("vlp.delivery")
@@ -110,22 +114,25 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
     except (pacing.PayloadTooLarge, NetworkServerError, ValueError) as exc:
         return Attempt("failed") if _fail(row, str(exc), from_states=(State.QUEUED,)) else Attempt("skipped")
 
-    with transaction.atomic():
-        claimed = NodeConfiguration.objects.filter(
-            pk=pk, state=State.QUEUED, expected_send_at=row.expected_send_at
-        ).update(state=State.PUBLISHED, published_at=now, reason="")
-        if not claimed:
-            return Attempt("skipped", detail="claimed elsewhere")
-        emit(
-            testbed,
-            "delivery.published",
-            f"{row.describe_light()} for {_who(row)} published to the network server.",
-            data=_data(row, State.PUBLISHED, attempt=row.attempts + 1),
-        )
-    try:
-        (connection or get_connection()).publish(topic, message, qos=1)
-    except BrokerUnavailable as exc:
-        return _publish_failed(row, now, str(exc))
+    # The claim's trace push is started before the downlink goes to the broker and
+    # travels beside it; the task waits for both.
+    with overlapped():
+        with transaction.atomic():
+            claimed = NodeConfiguration.objects.filter(
+                pk=pk, state=State.QUEUED, expected_send_at=row.expected_send_at
+            ).update(state=State.PUBLISHED, published_at=now, reason="")
+            if not claimed:
+                return Attempt("skipped", detail="claimed elsewhere")
+            emit(
+                testbed,
+                "delivery.published",
+                f"{row.describe_light()} for {_who(row)} published to the network server.",
+                data=_data(row, State.PUBLISHED, attempt=row.attempts + 1),
+            )
+        try:
+            (connection or get_connection()).publish(topic, message, qos=1)
+        except BrokerUnavailable as exc:
+            return _publish_failed(row, now, str(exc))
     return Attempt("published")
 
 

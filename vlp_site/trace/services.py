@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 from channels.layers import get_channel_layer
@@ -100,7 +101,10 @@ def _push(testbed_id: int, payloads: list[dict[str, Any]]) -> None:
         if len(payloads) == 1
         else {"type": "trace.events", "events": payloads}
     )
-    try:
-        group_send(layer, group_name(testbed_id), message)
-    except Exception:  # a dead channel layer must not undo the change the event reports
-        logger.exception("could not push trace event(s) %s to the live trace", [p["id"] for p in payloads])
+    ids = [p["id"] for p in payloads]
+    # A dead channel layer must not undo the change the event reports: logged, not raised.
+    group_send(layer, group_name(testbed_id), message, on_error=partial(_log_failed_push, ids))
+
+
+def _log_failed_push(ids: list[int], exc: BaseException) -> None:
+    logger.error("could not push trace event(s) %s to the live trace", ids, exc_info=exc)

@@ -64,3 +64,14 @@ def test_events_emitted_together_are_one_insert_and_one_push_in_order(
         ("a.two", "warning", "manager"),
     ]
     assert [e["id"] for e in message["events"]] == [e.pk for e in events]
+
+
+def test_a_push_that_fails_inside_overlapped_is_logged_not_raised(testbed, caplog, django_capture_on_commit_callbacks):
+    from vlp_site.trace.push import overlapped
+
+    with mock.patch("vlp_site.trace.services.get_channel_layer") as layer:
+        layer.return_value.group_send = mock.AsyncMock(side_effect=ConnectionError("redis gone"))
+        with overlapped(), django_capture_on_commit_callbacks(execute=True):
+            event = emit(testbed, "x.y", "still here")
+    assert TraceEvent.objects.filter(pk=event.pk).exists()
+    assert any("could not push" in r.getMessage() and r.exc_info for r in caplog.records)

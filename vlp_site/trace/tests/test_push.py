@@ -2,10 +2,15 @@
 
 import asyncio
 import threading
+import time
 
 from channels.layers import InMemoryChannelLayer
 
 from vlp_site.trace import push
+
+
+def reraise(exc):
+    raise exc
 
 
 class RecordingLayer:
@@ -23,8 +28,8 @@ class RecordingLayer:
 
 def test_networked_layers_are_driven_from_one_loop_that_outlives_each_send():
     layer = RecordingLayer()
-    push.group_send(layer, "g", {"n": 1})
-    push.group_send(layer, "g", {"n": 2})
+    push.group_send(layer, "g", {"n": 1}, on_error=reraise)
+    push.group_send(layer, "g", {"n": 2}, on_error=reraise)
     # The send is done when group_send returns, and both ran on the same loop (one
     # connection pool), in the push thread rather than the caller's.
     assert [message["n"] for _, message, _, _ in layer.sent] == [1, 2]
@@ -34,19 +39,16 @@ def test_networked_layers_are_driven_from_one_loop_that_outlives_each_send():
 
 
 def test_a_failed_send_reaches_the_caller():
-    try:
-        push.group_send(RecordingLayer(fail=ConnectionError("redis gone")), "g", {})
-    except ConnectionError as exc:
-        assert "redis gone" in str(exc)
-    else:
-        raise AssertionError("the error was swallowed")
+    heard = []
+    push.group_send(RecordingLayer(fail=ConnectionError("redis gone")), "g", {}, on_error=heard.append)
+    assert [str(exc) for exc in heard] == ["redis gone"]
 
 
 def test_a_forked_child_starts_a_loop_of_its_own(monkeypatch):
     layer = RecordingLayer()
-    push.group_send(layer, "g", {})
+    push.group_send(layer, "g", {}, on_error=reraise)
     monkeypatch.setattr(push.os, "getpid", lambda: -1)  # as if this were a child after fork
-    push.group_send(layer, "g", {})
+    push.group_send(layer, "g", {}, on_error=reraise)
     assert layer.sent[0][2] is not layer.sent[1][2]
 
 
@@ -59,5 +61,30 @@ def test_the_in_memory_layer_is_sent_to_from_the_callers_side():
         return channel
 
     channel = asyncio.run(receive())
-    push.group_send(layer, "g", {"type": "x"})
+    push.group_send(layer, "g", {"type": "x"}, on_error=reraise)
     assert asyncio.run(layer.receive(channel)) == {"type": "x"}
+
+
+class SlowLayer(RecordingLayer):
+    async def group_send(self, group, message):
+        await asyncio.sleep(0.2)
+        await super().group_send(group, message)
+
+
+def test_inside_overlapped_the_wait_moves_to_the_end_of_the_block():
+    layer = SlowLayer()
+    with push.overlapped():
+        started = time.monotonic()
+        push.group_send(layer, "g", {"n": 1}, on_error=reraise)
+        assert time.monotonic() - started < 0.15 and layer.sent == []
+    assert [message["n"] for _, message, _, _ in layer.sent] == [1]
+    push.group_send(layer, "g", {"n": 2}, on_error=reraise)  # outside: waits again
+    assert len(layer.sent) == 2
+
+
+def test_a_failed_send_inside_overlapped_is_heard_when_the_block_ends():
+    heard = []
+    with push.overlapped():
+        push.group_send(RecordingLayer(fail=ConnectionError("redis gone")), "g", {}, on_error=heard.append)
+        assert heard == []
+    assert [str(exc) for exc in heard] == ["redis gone"]
