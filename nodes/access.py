@@ -8,7 +8,7 @@ never forbidden (403) — its existence is not revealed.
 
 from __future__ import annotations
 
-from django.db.models import OuterRef, QuerySet, Subquery, Value
+from django.db.models import F, QuerySet, Value
 
 from nodes.choices import Role
 from nodes.models import Membership, Testbed
@@ -33,7 +33,9 @@ def visible_testbeds_with_role(user) -> QuerySet[Testbed]:
     testbeds = visible_testbeds(user)
     if not getattr(user, "is_authenticated", False):
         return testbeds
-    role = Value(Role.MANAGER) if user.is_staff else Subquery(_membership_role(user, OuterRef("pk")))
+    # A member's role comes from the membership row the visibility filter joins already
+    # (one per user and testbed): no subquery, which cost more to compile than to run.
+    role = Value(Role.MANAGER) if user.is_staff else F("memberships__role")
     return testbeds.annotate(role_user_id=Value(user.pk), user_role=role)
 
 
