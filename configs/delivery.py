@@ -12,14 +12,13 @@ that happened emits a trace event. The Celery task (``configs.tasks.deliver``) a
 the listener (``configs.uplinks``) call these functions and nothing else.
 
 A publish is claimed before it is sent: the row becomes published and its trace
-event is saved in a committed transaction, and the event's push to the live trace
-is started before the downlink goes to the broker (the two travel side by side; the
-task waits for both). The network server's sent can only follow the downlink's round trip
-through the broker, the network server and the listener, so the browser sees
-published first. If
-the broker does not take the message, the row goes back to queued with the error as
-its reason and its next attempt reserved in the gateway's schedule, until the
-attempts run out.
+event is saved in a committed transaction; the event's push to the live trace is
+started before the downlink goes to the broker, and the two travel side by side
+(the task waits for both). The network server's sent can only follow the
+downlink's round trip through the broker, the network server and the listener, so
+the browser sees published first. If the broker does not take the message, the row
+goes back to queued with the error as its reason and its next attempt reserved in
+the gateway's schedule, until the attempts run out.
 """
 
 from __future__ import annotations
@@ -115,7 +114,7 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
         return Attempt("failed") if _fail(row, str(exc), from_states=(State.QUEUED,)) else Attempt("skipped")
 
     # The claim's trace push is started before the downlink goes to the broker and
-    # travels beside it; the task waits for both.
+    # travels beside it; the block waits for both.
     with overlapped():
         with transaction.atomic():
             claimed = NodeConfiguration.objects.filter(
@@ -132,8 +131,11 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
         try:
             (connection or get_connection()).publish(topic, message, qos=1)
         except BrokerUnavailable as exc:
-            return _publish_failed(row, now, str(exc))
-    return Attempt("published")
+            refused = str(exc)
+        else:
+            return Attempt("published")
+    # Outside the block: the published event is out before the retry or failure event.
+    return _publish_failed(row, now, refused)
 
 
 def backoff(attempts: int) -> dt.timedelta:
