@@ -34,9 +34,9 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    beyond a neighbour's good circle is not even measured with it); a component that
    is no circle (or a band whose outline is arcs, not a rectangle: two nodes side
    by side in one glow) is re-cut at higher levels, which parts nodes joined by
-   their halos, unless it has a fixture's shape (straight sides, or its rim on a
-   rectangle at any angle): on hard frames those were nearly all the splits, and
-   all in vain.
+   their halos, unless it is large and has a fixture's shape (straight sides, or
+   its rim on a rectangle at any angle): on hard frames those were nearly all the
+   splits, and all in vain.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
    with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
    filling a fair share of itself (less when its points run down the whole disk:
@@ -92,6 +92,7 @@ WHOLE_NODE_POINTS = 2.0
 # A candidate with this share of its rim points on the sides of their smallest
 # enclosing rectangle (within the larger tolerance) is a fixture and is not split.
 RECTANGLE_SHARE = 0.8
+FIXTURE_SHAPE_MIN_PX = 1500  # smaller candidates are split whatever their shape (about a disk of radius 22)
 RECTANGLE_TOLERANCE_PX = 1.5
 RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
 # A part that fits a circle well and the circle merged with another part agree to
@@ -202,10 +203,13 @@ class BlobDetector:
         found, bands = [], []
         for c in self._group(frame, comps):
             det = self._verdict(frame, c)
-            # A fixture is worth neither a second look nor a split.
+            # A fixture is worth neither a second look nor a split. A small candidate is
+            # not judged by its shape: two small nodes joined by their glow look as
+            # straight-sided (beside their joint circle) as a panel, and are cheap to split.
             fixture = (
                 det is None
                 and c.reject in ("not a circle", "soft rim", "spills out", "elongated")
+                and c.area >= FIXTURE_SHAPE_MIN_PX
                 and self._fixture_shaped(c)
             )
             if det is None and self.clipped_cut and c.reject in ("not a circle", "soft rim") and c.peak >= CLIPPED_DN:

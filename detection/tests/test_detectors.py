@@ -107,6 +107,25 @@ def test_blob_parts_two_nodes_side_by_side_in_one_glow(centres_m, halo):
         assert best_iou(dets, o["bbox"]) > 0.6
 
 
+@pytest.mark.parametrize("level", [900.0, 2000.0])
+def test_blob_parts_two_small_nodes_joined_on_a_diagonal(level):
+    # Radius 9 px, 12 px apart: beside their joint circle their sides look straight,
+    # as a panel's do, but they are small enough to be split whatever their shape.
+    a = NodeLight("A", 0.0, 0.0, "sin", 1312.0, 0.5)
+    b = NodeLight("B", 0.022, 0.055, "pwm", 996.0, 0.5)
+    optics = Optics(halo_fraction=0.1, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
+    image, objects, _ = frames.render(
+        [frames.node_source(a, radius_m=0.018), frames.node_source(b, radius_m=0.018)],
+        level=level,
+        optics=optics,
+        cam=frames.camera(exposure_us=256.0, row_time_us=25.0),
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 2
+    for o in objects:
+        assert best_iou(dets, o["bbox"]) > 0.6
+
+
 def test_blob_is_not_fooled_by_a_panel_a_tube_or_a_soft_reflection():
     sources = [
         frames.node_source(frames.THREE_NODES[0]),
