@@ -92,7 +92,7 @@ WHOLE_NODE_POINTS = 2.0
 # A candidate with this share of its rim points on the sides of their smallest
 # enclosing rectangle (within the larger tolerance) is a fixture and is not split.
 RECTANGLE_SHARE = 0.8
-FIXTURE_SHAPE_MIN_PX = 1500  # smaller candidates are split whatever their shape (about a disk of radius 22)
+FIXTURE_SHAPE_MIN_PX = 3000  # smaller candidates are split whatever their shape (about a disk of radius 31)
 RECTANGLE_TOLERANCE_PX = 1.5
 RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
 # A part that fits a circle well and the circle merged with another part agree to

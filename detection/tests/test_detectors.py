@@ -126,6 +126,24 @@ def test_blob_parts_two_small_nodes_joined_on_a_diagonal(level):
         assert best_iou(dets, o["bbox"]) > 0.6
 
 
+def test_blob_parts_two_stacked_nodes_joined_by_their_glow():
+    # Radius 12 px, 15 px apart, one above the other: joined they cover some 1 500 px,
+    # still small enough to be split whatever their outline looks like.
+    a = NodeLight("A", 0.0, 0.0, "pwm", 787.0, 0.8)
+    b = NodeLight("B", 0.02, 0.074, "pwm", 1015.0, 0.3)
+    optics = Optics(halo_fraction=0.1, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
+    image, objects, _ = frames.render(
+        [frames.node_source(a, radius_m=0.024), frames.node_source(b, radius_m=0.024)],
+        level=1800.0,
+        optics=optics,
+        cam=frames.camera(exposure_us=2000.0, row_time_us=25.0),
+    )
+    dets = get_detector("blob").detect(image)
+    assert len(dets) == 2
+    for o in objects:
+        assert best_iou(dets, o["bbox"]) > 0.6
+
+
 def test_blob_is_not_fooled_by_a_panel_a_tube_or_a_soft_reflection():
     sources = [
         frames.node_source(frames.THREE_NODES[0]),
