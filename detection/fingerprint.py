@@ -74,6 +74,9 @@ MIN_ROWS = 8
 PWM_SQUARENESS = 0.72
 SUBHARMONIC_GAIN = 0.08
 SATURATED_DN = 235.0  # a profile topping out here was clipped (a tinted white clips below 255 in gray)
+# Far over full scale, the optics' blur spreads each clipped stripe by a pixel or two
+# either way: rows a pulse's duty may read too wide by on a saturated profile.
+SATURATED_SPREAD_ROWS = 4.0
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,8 @@ def read_stripes(
         duty = 0.5
     elif camera.exposure_us:
         e = float(camera.exposure_us) / (period_rows * float(camera.row_time_us))
-        duty_range = _duty_range(duty, e, saturated=hi >= SATURATED_DN)
+        spread = SATURATED_SPREAD_ROWS / period_rows if hi >= SATURATED_DN else 0.0
+        duty_range = _duty_range(duty, e, saturated=hi >= SATURATED_DN, spread=spread)
         if hi < SATURATED_DN:  # a clipped top hides the on level the dip's depth is read against
             duty = _unblur_duty(duty, e, lo, hi, bg)
     frequency = 1e6 / (period_rows * float(camera.row_time_us))
@@ -190,13 +194,16 @@ def warm_up() -> None:
     warm_up_kernels(_baseline(12))
 
 
-def _duty_range(measured: float, e: float, slack: float = 0.12, saturated: bool = False) -> tuple[float, float] | None:
+def _duty_range(
+    measured: float, e: float, slack: float = 0.12, saturated: bool = False, spread: float = 0.0
+) -> tuple[float, float] | None:
     """The duties a measured bright fraction allows once the exposure (``e`` periods)
     is near or past the pulse's on or off time, or None when it pins the duty down.
 
     A pulse shorter than the exposure reads ``e`` wide whatever its width; so does a
     dip: only an upper (or lower) bound is left. A saturated profile's clipped top
-    widens every pulse by up to ``e``, so its duty may be that much below the reading.
+    widens every pulse by up to ``e``, and by the optics' blur of a light far over
+    full scale (``spread`` periods), so its duty may be that much below the reading.
     """
     if not 0.0 < e < 1.0:
         return None
@@ -205,8 +212,8 @@ def _duty_range(measured: float, e: float, slack: float = 0.12, saturated: bool 
         ranges.append((0.0, min(1.0, max(measured, e) + slack)))
     if measured >= 0.5 - slack and measured > 1.0 - e - slack:
         ranges.append((max(0.0, min(measured, 1.0 - e) - slack), 1.0))
-    if saturated and e > 0.5 * slack:
-        ranges.append((max(0.0, measured - e - slack), min(1.0, measured + slack)))
+    if saturated and e + spread > 0.5 * slack:
+        ranges.append((max(0.0, measured - e - spread - slack), min(1.0, measured + slack)))
     if not ranges:
         return None
     return (min(r[0] for r in ranges), max(r[1] for r in ranges))

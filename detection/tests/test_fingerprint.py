@@ -35,6 +35,14 @@ def test_saturation_biases_the_duty_cycle_by_at_most_exposure_over_period():
     assert 0.5 - 0.02 <= r.fingerprint.duty_cycle <= 0.5 + 3 / 12.5
 
 
+def test_far_over_full_scale_the_optics_blur_is_allowed_for_in_the_duty_range():
+    # 14 times full scale, a 10 µs exposure (0.03 of a period): the clipped stripes
+    # read some 0.25 too wide from the optics' blur alone; the reading says so.
+    r = reading(NodeLight("A", 0.0, 0.0, "pwm", 3000.0, 0.4), exposure_us=10.0, level=3000.0)
+    assert r.fingerprint is not None and r.fingerprint.duty_cycle > 0.55
+    assert r.duty_range is not None and r.duty_range[0] <= 0.4 <= r.duty_range[1]
+
+
 def test_it_tells_a_sine_from_a_pwm():
     r = reading(NodeLight("S", 0.0, 0.0, "sin", 2500.0, 0.5), level=200.0)
     assert r.fingerprint is not None, r.reason
