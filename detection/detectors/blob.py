@@ -38,7 +38,8 @@ per-candidate and per-row work of steps 2, 3 and 5 runs in compiled kernels
    its rim on a rectangle at any angle): on hard frames those were nearly all the
    splits, and all in vain.
 5. **Verdict** — a node is a circle (rejects panels, tubes, stretched reflections),
-   with a sharp rim (rejects soft reflections), round ends (rejects tube ends),
+   with a sharp rim (rejects soft reflections), round ends (rejects tube ends), no
+   bar turned from the rows (a node's stripes lie along them),
    filling a fair share of itself (less when its points run down the whole disk:
    thin bright stripes); and all nodes of a testbed being one luminaire under one
    ceiling, whole nodes in a frame share one radius, and no two disks overlap. A
@@ -92,6 +93,7 @@ WHOLE_NODE_POINTS = 2.0
 # A candidate with this share of its rim points on the sides of their smallest
 # enclosing rectangle (within the larger tolerance) is a fixture and is not split.
 RECTANGLE_SHARE = 0.8
+BAR_TILT_DEG = 2.5  # a band on a rectangle turned this far from the rows is a fixture's bar
 FIXTURE_SHAPE_MIN_PX = 3000  # smaller candidates are split whatever their shape (about a disk of radius 31)
 RECTANGLE_TOLERANCE_PX = 1.5
 RECTANGLE_TOLERANCE = 0.04  # of the rectangle's short side
@@ -400,11 +402,19 @@ class BlobDetector:
 
     def _rectangular(self, c: _Candidate) -> bool:
         """Nearly all rim points on the sides of their smallest enclosing rectangle."""
+        return self._rectangle_tilt(c) is not None
+
+    def _rectangle_tilt(self, c: _Candidate) -> float | None:
+        """How far (degrees) the rectangle that nearly all rim points lie on is turned
+        from the rows and columns, or None when they lie on none."""
         if c.xs.size < 2 * self.min_points:
-            return False
+            return None
         (cx, cy), (w, h), angle = cv2.minAreaRect(np.column_stack((c.xs, c.ys)).astype(np.float32))
         tol = max(RECTANGLE_TOLERANCE_PX, RECTANGLE_TOLERANCE * min(w, h))
-        return kernels.share_on_rectangle(c.xs, c.ys, cx, cy, w, h, angle, tol) >= RECTANGLE_SHARE
+        if kernels.share_on_rectangle(c.xs, c.ys, cx, cy, w, h, angle, tol) < RECTANGLE_SHARE:
+            return None
+        turn = angle % 90.0
+        return min(turn, 90.0 - turn)
 
     def _split(self, frame: _Frame, c: _Candidate) -> list[Detection]:
         """Nodes whose halos merged into one candidate part at a higher threshold."""
@@ -561,6 +571,16 @@ class BlobDetector:
         # straight where a node's are arcs.
         if not allow_straight and c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit, trim=not partial):
             return "straight ends"
+        # A node's stripes lie along the rows; a bar turned from them is a fixture
+        # (its ends, no line in x of y, pass the test above). Cut by the frame, a
+        # node's few rim points may lie on a turned rectangle too.
+        if (
+            not partial
+            and not any(cut)
+            and c.y_max - c.y_min < 1.6 * fit.r
+            and (self._rectangle_tilt(c) or 0.0) >= BAR_TILT_DEG
+        ):
+            return "tilted bar"
         if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
             return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely
         return None

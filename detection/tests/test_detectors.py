@@ -286,7 +286,24 @@ def test_blob_refuses_a_small_panel_whose_rounded_corners_mimic_arcs(half_long, 
         cam=frames.camera(exposure_us=2000.0),
     )
     assert BlobDetector().detect(image) == []
+    monkeypatch.setattr(blob, "BAR_TILT_DEG", 90.0)  # no test of the bar's tilt: the trimmed sides alone
+    assert BlobDetector().detect(image) == []
     monkeypatch.setattr(blob, "STRAIGHT_TRIM", 0.0)  # the sides' straightness judged on all their rows
+    assert len(BlobDetector().detect(image)) == 1
+
+
+@pytest.mark.parametrize(("half_long", "angle"), [(0.04, 0.05), (0.05, 0.1), (0.06, -0.07)])
+def test_blob_refuses_a_bar_turned_from_the_rows(half_long, angle, monkeypatch):
+    # A node's stripes lie along the rows; a bar turned a few degrees has ends that are
+    # no line in x of y, but its rim points all lie on its rectangle.
+    image, _, _ = frames.render(
+        [frames.panel(0.1, 0.05, half_long, 0.5 * half_long, angle=angle)],
+        level=900.0,
+        cam=frames.camera(exposure_us=2000.0),
+    )
+    monkeypatch.setattr(blob, "STRAIGHT_TRIM", 0.0)  # the straightness test alone would let it pass
+    assert BlobDetector().detect(image) == []
+    monkeypatch.setattr(blob, "BAR_TILT_DEG", 90.0)
     assert len(BlobDetector().detect(image)) == 1
 
 
