@@ -63,8 +63,9 @@ CROSSING_HYSTERESIS = 0.15
 ALIASED_HARMONICS_MIN_ROWS = 32
 MIN_DEPTH = 0.12
 MIN_R2 = 0.65
-# A clipped profile's flat tops and sharp dips are further from three harmonics.
-MIN_R2_CLIPPED = 0.55
+# A clipped profile's flat tops and sharp dips are further from three harmonics
+# (far over full scale, one narrow dip a period: about half explained).
+MIN_R2_CLIPPED = 0.5
 # The profile's rows reach this share of the radius from the centre; on a clipped
 # node, only the second share: an overexposed node's radius reads a little large,
 # and its rows near the rim mix in the dark beyond it, which pulls the period off.

@@ -43,6 +43,18 @@ def test_far_over_full_scale_the_optics_blur_is_allowed_for_in_the_duty_range():
     assert r.duty_range is not None and r.duty_range[0] <= 0.4 <= r.duty_range[1]
 
 
+def test_a_node_far_over_full_scale_with_narrow_dips_is_read(monkeypatch):
+    # 12 times full scale, a 495 µs exposure: the clipped profile is flat but for one
+    # narrow dip a period, which three harmonics explain only about half of.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 1644.0, 0.2)
+    r = reading(node, exposure_us=495.0, level=2700.0, radius_m=0.077, row_time_us=25.0)
+    assert r.fingerprint is not None, r
+    assert r.fingerprint.frequency_hz == pytest.approx(1644.0, rel=0.01)
+    assert r.r2 < 0.55
+    monkeypatch.setattr(fingerprint, "MIN_R2_CLIPPED", 0.55)
+    assert reading(node, exposure_us=495.0, level=2700.0, radius_m=0.077, row_time_us=25.0).reason == "not_periodic"
+
+
 def test_it_tells_a_sine_from_a_pwm():
     r = reading(NodeLight("S", 0.0, 0.0, "sin", 2500.0, 0.5), level=200.0)
     assert r.fingerprint is not None, r.reason
@@ -103,5 +115,10 @@ def test_it_reads_a_period_of_three_rows_on_a_clipped_node(frequency, exposure_u
     assert r.fingerprint is not None, r
     assert r.fingerprint.frequency_hz == pytest.approx(frequency, rel=0.01)
     monkeypatch.setattr(fingerprint, "ALIASED_HARMONICS_MIN_ROWS", 10**6)
-    r = reading(node, exposure_us=exposure_us, level=1000.0, radius_m=0.08)
-    assert r.fingerprint is None or r.fingerprint.frequency_hz != pytest.approx(frequency, rel=0.01)
+    plain = reading(node, exposure_us=exposure_us, level=1000.0, radius_m=0.08)
+    # Without them: no reading, a wrong one, or a fit that explains far less.
+    assert (
+        plain.fingerprint is None
+        or plain.fingerprint.frequency_hz != pytest.approx(frequency, rel=0.01)
+        or plain.r2 < r.r2 - 0.15
+    )
