@@ -21,6 +21,14 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True)
+def _chord(y, w, cx, cy, radius, width_share):
+    """The columns [left, right) of the central ``width_share`` of row ``y``'s chord
+    of the circle: floor(cx − half) to ceil(cx + half), both included, clipped to [0, w)."""
+    half = width_share * math.sqrt(max(radius * radius - (y - cy) ** 2, 0.0))
+    return int(min(max(math.floor(cx - half), 0.0), w)), int(min(max(math.ceil(cx + half) + 1.0, 0.0), w))
+
+
 @njit("float64[:](uint8[:, :], int64, int64, int64, float64, float64, float64, float64)", cache=True)
 def chord_means(region, r0, c0, w, cx, cy, radius, width_share):
     """Mean of the central ``width_share`` of each chord of the circle over the rows
@@ -31,9 +39,7 @@ def chord_means(region, r0, c0, w, cx, cy, radius, width_share):
     n = 0
     for i in range(rows):
         y = r0 + i
-        half = width_share * math.sqrt(max(radius * radius - (y - cy) ** 2, 0.0))
-        left = int(min(max(math.floor(cx - half), 0.0), w))
-        right = int(min(max(math.ceil(cx + half) + 1.0, 0.0), w))
+        left, right = _chord(y, w, cx, cy, radius, width_share)
         if right - left < 2:
             continue
         total = 0
@@ -56,9 +62,7 @@ def chord_means_colour(image, green, r0, r1, cx, cy, radius, width_share):
     out = np.empty(max(r1 - r0, 0))
     n = 0
     for y in range(r0, r1):
-        half = width_share * math.sqrt(max(radius * radius - (y - cy) ** 2, 0.0))
-        left = int(min(max(math.floor(cx - half), 0.0), w))
-        right = int(min(max(math.ceil(cx + half) + 1.0, 0.0), w))
+        left, right = _chord(y, w, cx, cy, radius, width_share)
         if right - left < 2:
             continue
         total = 0

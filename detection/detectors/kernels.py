@@ -699,16 +699,10 @@ def warm_up() -> None:
     labels_img = np.ones((4, 4), np.int32)
     labels = np.ones(1, np.int32)
     taps = np.array([0.1, 0.2, 0.4, 0.2, 0.1], np.float32)
-    v, local = smooth_and_mask_windows(
-        np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps
-    )
-    measure_windows(
+    measure_windows(  # the four measuring stages, compiled into it
         np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps,
         18.0, 32, 4, 0.5, 1,
     )  # fmt: skip
-    peaks, xs, ys, blur, group = rim_points(v, x0, y0, w, h, local, 18.0, 32, 4, 0.5)
-    fits, has = fit_circles_grouped(xs, ys, group, 1, 1)
-    rim_blur_and_extent(xs, ys, blur, group, 1, fits, has)
     own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)
     share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)
     points = np.zeros(3)
@@ -730,18 +724,6 @@ def warm_up() -> None:
     label_runs(small)
 
 
-# Not numba's inline="always": inlined in numba's IR, its array arguments were
-# reference-counted at every pixel (ten times slower); LLVM inlines it without.
-@njit(cache=True)
-def _widen_box(q, x, y, x_lo, x_hi, y_hi):
-    """Grow component ``q``'s box to hold pixel (x, y), its rows met top to bottom."""
-    y_hi[q] = y
-    if x < x_lo[q]:
-        x_lo[q] = x
-    if x > x_hi[q]:
-        x_hi[q] = x
-
-
 @njit(cache=True)
 def component_stats(labels, count):
     """Per label 0 … count - 1 of a label image: left, top, width, height and area, as
@@ -760,7 +742,11 @@ def component_stats(labels, count):
             stats[q, 4] += 1
             if y < y_lo[q]:
                 y_lo[q] = y
-            _widen_box(q, x, y, x_lo, x_hi, y_hi)
+            y_hi[q] = y
+            if x < x_lo[q]:
+                x_lo[q] = x
+            if x > x_hi[q]:
+                x_hi[q] = x
     for q in range(count):
         if stats[q, 4]:
             stats[q, 0], stats[q, 1] = x_lo[q], y_lo[q]
@@ -812,6 +798,21 @@ def _column_runs(src, dst, rows, a, want):
 
 
 @njit(cache=True)
+def _closed_columns(lit, rows):
+    """``lit`` (0/1) closed by a vertical line of ``rows`` pixels anchored at its
+    middle, as ``cv2.morphologyEx(MORPH_CLOSE)`` closes it: dilation then erosion,
+    each a running count per column (:func:`_column_runs`); pixels outside the image
+    take part in neither (OpenCV's default morphology border)."""
+    h, w = lit.shape
+    a = rows // 2  # the kernel's anchor: row y's window is y - a … y - a + rows - 1
+    dilated = np.empty((h, w), np.uint8)
+    closed = np.empty((h, w), np.uint8)
+    _column_runs(lit, dilated, rows, a, 1)
+    _column_runs(dilated, closed, rows, a, 0)
+    return closed
+
+
+@njit(cache=True)
 def split_level(roi, own, level, rows):
     """The parts of a candidate at one level of a split, in one call: the pixels of
     ``own`` (0/1) whose smoothed level ``roi`` (8-bit) exceeds ``level``, closed by a
@@ -821,98 +822,15 @@ def split_level(roi, own, level, rows):
 
     It replaces a split's threshold, ``cv2.morphologyEx(MORPH_CLOSE)``,
     ``cv2.connectedComponents`` and stats pass, four calls a level on the windows of
-    candidates that are no circle, which on hard frames are many and large, and
-    whose splits nearly all fail. Its results are OpenCV's exactly: the closing
-    leaves pixels outside the window out of both its dilation and its erosion
-    (OpenCV's default morphology border), and the labels are numbered in the order
-    OpenCV's block-based 8-way labelling (BBDT / Spaghetti) meets the components,
-    by their first 2×2 block, blocks scanned row pair by row pair (two components
-    never share a block).
+    candidates that are no circle; its results are OpenCV's exactly (the closing of
+    :func:`_closed_columns`, the labels of :func:`label_runs`).
     """
     h, w = roi.shape
-    a = rows // 2  # the kernel's anchor: row y's window is y - a … y - a + rows - 1
-    # Dilation then erosion, each a running count per column of the lit (then the
-    # dark) pixels in the window, slid down the rows.
     lit = np.zeros((h, w), np.uint8)
     for y in range(h):
         for x in range(w):
             lit[y, x] = own[y, x] != 0 and roi[y, x] > level
-    dil = np.empty((h, w), np.uint8)
-    mask = np.empty((h, w), np.uint8)
-    _column_runs(lit, dil, rows, a, 1)
-    _column_runs(dil, mask, rows, a, 0)
-    # Provisional labels, one raster pass (8-connectivity), joined by union-find;
-    # each gathers its area, box and first 2×2 block (row pair by row pair) as it goes.
-    prov = np.zeros((h, w), np.int32)
-    cap = h * w // 2 + 2  # no more provisional labels than that
-    parent = np.zeros(cap, np.int32)
-    area = np.zeros(cap, np.int32)
-    x_lo = np.zeros(cap, np.int32)
-    x_hi = np.zeros(cap, np.int32)
-    y_lo = np.zeros(cap, np.int32)
-    y_hi = np.zeros(cap, np.int32)
-    block = np.zeros(cap, np.int64)
-    n = 0
-    for y in range(h):
-        for x in range(w):
-            if not mask[y, x]:
-                continue
-            q = 0
-            if y > 0:
-                q = prov[y - 1, x]  # when set, adjacent to all other earlier neighbours
-            if not q:
-                if x > 0:
-                    q = prov[y, x - 1]
-                    if not q and y > 0:
-                        q = prov[y - 1, x - 1]  # the left and upper-left pixels touch
-                if y > 0 and x + 1 < w and prov[y - 1, x + 1]:
-                    if q:
-                        _union(parent, q, prov[y - 1, x + 1])
-                    else:
-                        q = prov[y - 1, x + 1]
-            key = (y >> 1) * w + (x >> 1)
-            if not q:
-                n += 1
-                parent[n] = n
-                q = n
-                x_lo[q], x_hi[q], y_lo[q], block[q] = x, x, y, key
-            prov[y, x] = q
-            area[q] += 1
-            _widen_box(q, x, y, x_lo, x_hi, y_hi)
-            if key < block[q]:
-                block[q] = key
-    # Each set's totals on its root; roots numbered in the order of their first
-    # block, as OpenCV's block-based labelling meets them (one block holds one set).
-    roots = np.zeros(n, np.int64)
-    m = 0
-    for q in range(1, n + 1):
-        r = _find(parent, q)
-        if r == q:
-            roots[m] = q
-            m += 1
-        else:
-            area[r] += area[q]
-            x_lo[r], x_hi[r] = min(x_lo[r], x_lo[q]), max(x_hi[r], x_hi[q])
-            y_lo[r], y_hi[r] = min(y_lo[r], y_lo[q]), max(y_hi[r], y_hi[q])
-            block[r] = min(block[r], block[q])
-    roots = roots[:m]
-    roots = roots[np.argsort(block[roots])]
-    count = m + 1
-    final = np.zeros(n + 1, np.int32)
-    stats = np.zeros((count, 5), np.int32)  # row 0, the background's, left at zeros
-    for f in range(1, count):
-        r = roots[f - 1]
-        final[r] = f
-        stats[f, 0], stats[f, 1] = x_lo[r], y_lo[r]
-        stats[f, 2], stats[f, 3] = x_hi[r] - x_lo[r] + 1, y_hi[r] - y_lo[r] + 1
-        stats[f, 4] = area[r]
-    for q in range(1, n + 1):
-        final[q] = final[parent[q]] if parent[q] != q else final[q]
-    labels = np.empty((h, w), np.int32)
-    for y in range(h):
-        for x in range(w):
-            labels[y, x] = final[prov[y, x]]
-    return count, labels, stats
+    return label_runs(_closed_columns(lit, rows))
 
 
 # --- the coarse pass (:mod:`.coarse`) -------------------------------------------------
@@ -1017,22 +935,7 @@ def closed_mask(excess, delta, rows):
     for y in range(h):
         for x in range(w):
             above[y, x] = 1 if excess[y, x] > level else 0
-    a = rows // 2
-    grown = np.zeros((h, w), np.uint8)
-    for y in range(h):
-        for yy in range(max(0, y - a), min(h, y - a + rows)):
-            src = above[yy]
-            dst = grown[y]
-            for x in range(w):
-                dst[x] |= src[x]
-    out = np.ones((h, w), np.uint8)
-    for y in range(h):
-        for yy in range(max(0, y - a), min(h, y - a + rows)):
-            src = grown[yy]
-            dst = out[y]
-            for x in range(w):
-                dst[x] &= src[x]
-    return out
+    return _closed_columns(above, rows)
 
 
 @njit(cache=True)

@@ -72,20 +72,25 @@ def test_blob_joins_the_stripes_of_a_node_crossed_by_wide_dark_stripes():
     assert frames.iou(dets[0].bbox, obj["bbox"]) > 0.7
 
 
-def test_blob_parts_two_nodes_joined_by_their_halos():
-    a = NodeLight("A", -0.028, 0.0, "pwm", 1000.0, 0.5)
-    b = NodeLight("B", 0.085, 0.0, "pwm", 2000.0, 0.5)
-    optics = Optics(halo_fraction=0.15, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
+def assert_both_found(a: NodeLight, b: NodeLight, halo: float, level: float, radius_m=frames.RADIUS_M, **camera):
+    """Two nodes rendered with a glow of ``halo`` that joins them: both are detected."""
+    optics = Optics(halo_fraction=halo, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
     image, objects, _ = frames.render(
-        [frames.node_source(a), frames.node_source(b)],
-        level=700.0,
+        [frames.node_source(a, radius_m=radius_m), frames.node_source(b, radius_m=radius_m)],
+        level=level,
         optics=optics,
-        cam=frames.camera(exposure_us=3000.0),
+        cam=frames.camera(**camera),
     )
     dets = get_detector("blob").detect(image)
     assert len(dets) == 2
     for o in objects:
         assert best_iou(dets, o["bbox"]) > 0.6
+
+
+def test_blob_parts_two_nodes_joined_by_their_halos():
+    a = NodeLight("A", -0.028, 0.0, "pwm", 1000.0, 0.5)
+    b = NodeLight("B", 0.085, 0.0, "pwm", 2000.0, 0.5)
+    assert_both_found(a, b, halo=0.15, level=700.0, exposure_us=3000.0)
 
 
 @pytest.mark.parametrize(("centres_m", "halo"), [(0.113, 0.3), (0.13, 0.5)])
@@ -94,17 +99,7 @@ def test_blob_parts_two_nodes_side_by_side_in_one_glow(centres_m, halo):
     # beside the pair's joint circle; only their outline (two arcs) tells.
     a = NodeLight("A", -centres_m / 2, 0.0, "pwm", 1000.0, 0.5)
     b = NodeLight("B", centres_m / 2, 0.0, "pwm", 2000.0, 0.5)
-    optics = Optics(halo_fraction=halo, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
-    image, objects, _ = frames.render(
-        [frames.node_source(a), frames.node_source(b)],
-        level=700.0,
-        optics=optics,
-        cam=frames.camera(exposure_us=3000.0),
-    )
-    dets = get_detector("blob").detect(image)
-    assert len(dets) == 2
-    for o in objects:
-        assert best_iou(dets, o["bbox"]) > 0.6
+    assert_both_found(a, b, halo=halo, level=700.0, exposure_us=3000.0)
 
 
 @pytest.mark.parametrize("level", [900.0, 2000.0])
@@ -113,17 +108,7 @@ def test_blob_parts_two_small_nodes_joined_on_a_diagonal(level):
     # as a panel's do, but they are small enough to be split whatever their shape.
     a = NodeLight("A", 0.0, 0.0, "sin", 1312.0, 0.5)
     b = NodeLight("B", 0.022, 0.055, "pwm", 996.0, 0.5)
-    optics = Optics(halo_fraction=0.1, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
-    image, objects, _ = frames.render(
-        [frames.node_source(a, radius_m=0.018), frames.node_source(b, radius_m=0.018)],
-        level=level,
-        optics=optics,
-        cam=frames.camera(exposure_us=256.0, row_time_us=25.0),
-    )
-    dets = get_detector("blob").detect(image)
-    assert len(dets) == 2
-    for o in objects:
-        assert best_iou(dets, o["bbox"]) > 0.6
+    assert_both_found(a, b, halo=0.1, level=level, radius_m=0.018, exposure_us=256.0, row_time_us=25.0)
 
 
 def test_blob_parts_two_stacked_nodes_joined_by_their_glow():
@@ -131,17 +116,7 @@ def test_blob_parts_two_stacked_nodes_joined_by_their_glow():
     # still small enough to be split whatever their outline looks like.
     a = NodeLight("A", 0.0, 0.0, "pwm", 787.0, 0.8)
     b = NodeLight("B", 0.02, 0.074, "pwm", 1015.0, 0.3)
-    optics = Optics(halo_fraction=0.1, halo_sigma_rel=0.6, jpeg_quality=None, background_dn=10.0)
-    image, objects, _ = frames.render(
-        [frames.node_source(a, radius_m=0.024), frames.node_source(b, radius_m=0.024)],
-        level=1800.0,
-        optics=optics,
-        cam=frames.camera(exposure_us=2000.0, row_time_us=25.0),
-    )
-    dets = get_detector("blob").detect(image)
-    assert len(dets) == 2
-    for o in objects:
-        assert best_iou(dets, o["bbox"]) > 0.6
+    assert_both_found(a, b, halo=0.1, level=1800.0, radius_m=0.024, exposure_us=2000.0, row_time_us=25.0)
 
 
 def test_blob_is_not_fooled_by_a_panel_a_tube_or_a_soft_reflection():

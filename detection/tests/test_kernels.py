@@ -382,11 +382,16 @@ def test_quickselect_gives_the_sorted_element(n):
         assert kernels._kth_in_place(values.copy(), k) == np.sort(values)[k]
 
 
+def _random_mask(seed: int, largest: int, least_share: float) -> np.ndarray:
+    """A 0/1 mask of random size (1 … ``largest`` - 1 each way) and fill."""
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(1, largest, 2))
+    return (rng.random((h, w)) < rng.uniform(least_share, 0.9)).astype(np.uint8)
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_component_stats_match_opencvs(seed):
-    rng = np.random.default_rng(seed)
-    h, w = (int(v) for v in rng.integers(1, 60, 2))
-    mask = (rng.random((h, w)) < rng.uniform(0.05, 0.9)).astype(np.uint8)
+    mask = _random_mask(seed, 60, 0.05)
     if seed == 0:
         mask[:] = 0  # background only
     count, labels, want, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
@@ -491,9 +496,8 @@ def test_the_fused_measurement_is_its_four_stages():
 
 @pytest.mark.parametrize("seed", range(12))
 def test_labelling_by_runs_matches_opencvs_labels_and_stats(seed):
-    rng = np.random.default_rng(seed)
-    h, w = (int(v) for v in rng.integers(1, 70, 2))
-    mask = (rng.random((h, w)) < rng.uniform(0.01, 0.9)).astype(np.uint8)
+    mask = _random_mask(seed, 70, 0.01)
+    h, w = mask.shape
     if seed == 0:
         mask[:] = 0
     elif seed == 1:
