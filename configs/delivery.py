@@ -12,7 +12,7 @@ that happened emits a trace event. The Celery task (``configs.tasks.deliver``) a
 the listener (``configs.uplinks``) call these functions and nothing else.
 
 A publish is claimed before it is sent: the row becomes published and its trace
-event is saved in a committed transaction; the event's push to the live trace is
+event is saved, atomically (one statement on PostgreSQL); the event's push to the live trace is
 started before the downlink goes to the broker, and the two travel side by side
 (the task waits for both). The network server's sent can only follow the
 downlink's round trip through the broker, the network server and the listener, so
@@ -30,7 +30,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from django.conf import settings
-from django.db import IntegrityError, transaction
+from django.db import IntegrityError, connection, transaction
 from django.utils import timezone
 
 from configs import codec, pacing
@@ -38,10 +38,11 @@ from configs.choices import PENDING_STATES, State
 from configs.models import Configuration, NodeConfiguration
 from nodes.models import Node, Testbed
 from nodes.network_servers import NetworkServerError, get_network_server
+from vlp_site.joined_rows import JoinedRows
 from vlp_site.mqtt import BrokerUnavailable, get_connection
 from vlp_site.trace.choices import Level
 from vlp_site.trace.push import overlapped
-from vlp_site.trace.services import emit
+from vlp_site.trace.services import Event, emit, emit_if_changed
 
 logger = logging.getLogger("vlp.delivery")
 
@@ -64,12 +65,13 @@ class Attempt:
     detail: str = ""
 
 
+# The row with what its downlink needs (node, testbed), by SQL compiled once: this
+# runs for every downlink, on the way from the API's POST to the broker.
+_ROW_WITH_NODE = JoinedRows(NodeConfiguration, "node", "testbed")
+
+
 def _load(pk: int) -> NodeConfiguration | None:
-    # The row with what its downlink needs (node, testbed); no ordering, so no sort.
-    try:
-        return NodeConfiguration.objects.select_related("node__testbed").get(pk=pk)
-    except NodeConfiguration.DoesNotExist:
-        return None
+    return _ROW_WITH_NODE.get(pk)
 
 
 def _data(row: NodeConfiguration, state: str, **extra) -> dict:
@@ -116,18 +118,8 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
     # The claim's trace push is started before the downlink goes to the broker and
     # travels beside it; the block waits for both.
     with overlapped():
-        with transaction.atomic():
-            claimed = NodeConfiguration.objects.filter(
-                pk=pk, state=State.QUEUED, expected_send_at=row.expected_send_at
-            ).update(state=State.PUBLISHED, published_at=now, reason="")
-            if not claimed:
-                return Attempt("skipped", detail="claimed elsewhere")
-            emit(
-                testbed,
-                "delivery.published",
-                f"{row.describe_light()} for {_who(row)} published to the network server.",
-                data=_data(row, State.PUBLISHED, attempt=row.attempts + 1),
-            )
+        if not _claim(row, now):
+            return Attempt("skipped", detail="claimed elsewhere")
         try:
             (connection or get_connection()).publish(topic, message, qos=1)
         except BrokerUnavailable as exc:
@@ -136,6 +128,31 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
             return Attempt("published")
     # Outside the block: the published event is out before the retry or failure event.
     return _publish_failed(row, now, refused)
+
+
+# The claim in SQL, as the ORM would write ``filter(pk=…, state=queued,
+# expected_send_at=…).update(…)``: it goes with its trace event in one statement.
+_CLAIM_SQL = (
+    "UPDATE configs_nodeconfiguration SET state = %s, published_at = %s, reason = '' "
+    "WHERE id = %s AND state = %s AND expected_send_at {slot} RETURNING id"
+)
+
+
+def _claim(row: NodeConfiguration, now: dt.datetime) -> bool:
+    """Mark a queued row published, with its trace event, unless another run did first."""
+    adapt = connection.ops.adapt_datetimefield_value
+    params = [State.PUBLISHED.value, adapt(now), row.pk, State.QUEUED.value]
+    if row.expected_send_at is None:
+        change = _CLAIM_SQL.format(slot="IS NULL")
+    else:
+        change = _CLAIM_SQL.format(slot="= %s")
+        params.append(adapt(row.expected_send_at))
+    event = Event(
+        "delivery.published",
+        f"{row.describe_light()} for {_who(row)} published to the network server.",
+        data=_data(row, State.PUBLISHED, attempt=row.attempts + 1),
+    )
+    return emit_if_changed(change, params, row.node.testbed, event) is not None
 
 
 def backoff(attempts: int) -> dt.timedelta:
@@ -166,7 +183,7 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
                 )
         return Attempt("failed", detail=error)
     with transaction.atomic():
-        Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+        pacing.lock_schedule(testbed)
         slot = pacing.plan(testbed, [len(bytes(row.payload))], not_before=timezone.now() + backoff(attempts))[0]
         reason = (
             f"broker unreachable; attempt {attempts + 1} of {settings.DELIVERY_MAX_ATTEMPTS} at {_local(slot.send_at)}"
@@ -426,7 +443,7 @@ def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.dateti
     for rows in by_testbed.values():
         testbed = rows[0].node.testbed
         with transaction.atomic():
-            Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+            pacing.lock_schedule(testbed)
             slots = pacing.plan(testbed, [len(bytes(row.payload)) for row in rows])
             moved = 0
             for row, slot in zip(rows, slots, strict=True):

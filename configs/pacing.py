@@ -10,7 +10,7 @@ on it, and the API can tell when the whole configuration will be through.
 
 Per-transmission spacing is the conservative reading of the duty-cycle rule (ETSI
 EN 300 220 averages over an hour); it never overruns the budget. Callers hold the
-testbed's row lock (``select_for_update``) while they reserve slots, so two
+testbed's schedule lock (``lock_schedule``) while they reserve slots, so two
 requests never take the same one.
 """
 
@@ -20,6 +20,7 @@ import datetime as dt
 from dataclasses import dataclass
 
 from django.conf import settings
+from django.db import connection
 from django.utils import timezone
 
 from configs import airtime
@@ -89,6 +90,16 @@ def gateway_free_at(testbed: Testbed) -> dt.datetime | None:
     if last is None:
         return None
     return last.expected_send_at + spacing(testbed, last.airtime_ms or 0.0)
+
+
+def lock_schedule(testbed: Testbed) -> None:
+    """Hold the testbed's row lock until the transaction ends: planners of one testbed
+    take turns. In SQL, not the ORM's ``select_for_update().exists()``, whose compiling
+    cost more than the query on every POST. SQLite has no row locks; its write
+    transactions (``IMMEDIATE``) already take turns."""
+    if connection.features.has_select_for_update:
+        with connection.cursor() as cursor:
+            cursor.execute("SELECT 1 FROM nodes_testbed WHERE id = %s FOR UPDATE", [testbed.pk])
 
 
 def plan(testbed: Testbed, payload_lengths: list[int], *, not_before: dt.datetime | None = None) -> list[Slot]:

@@ -244,7 +244,7 @@ def create_configuration(
 
     with transaction.atomic():
         # Serialise planning per testbed so two requests cannot both take a fingerprint.
-        Testbed.objects.select_for_update().filter(pk=testbed.pk).exists()
+        pacing.lock_schedule(testbed)
         if not allow_duplicates:
             _check_fingerprints(testbed, [(node, light) for node, light, _ in planned], errors)
             errors.raise_if_any()

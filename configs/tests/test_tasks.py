@@ -66,6 +66,38 @@ def test_a_second_run_for_a_published_row_does_nothing(configuration, broker):
     assert TraceEvent.objects.filter(kind="delivery.published").count() == 1
 
 
+def test_a_run_that_loses_the_claim_publishes_nothing_and_records_nothing(configuration, broker, monkeypatch):
+    # Another worker claims the row between this run's load and its claim.
+    first = row(configuration)
+    load = delivery._load
+
+    def load_then_lose(pk):
+        loaded = load(pk)
+        NodeConfiguration.objects.filter(pk=pk).update(state=State.PUBLISHED)
+        return loaded
+
+    monkeypatch.setattr(delivery, "_load", load_then_lose)
+    assert delivery.publish(first.pk).detail == "claimed elsewhere"
+    assert broker.published == [] and not TraceEvent.objects.filter(kind="delivery.published").exists()
+
+
+def test_a_row_rescheduled_since_it_was_loaded_is_not_claimed_at_its_old_slot(configuration):
+    first = delivery._load(row(configuration).pk)
+    NodeConfiguration.objects.filter(pk=first.pk).update(
+        expected_send_at=first.expected_send_at + dt.timedelta(seconds=5)
+    )
+    assert not delivery._claim(first, timezone.now())
+    assert NodeConfiguration.objects.get(pk=first.pk).state == State.QUEUED
+
+
+def test_a_row_without_a_slot_is_claimed_too(configuration, broker):
+    first = row(configuration)
+    NodeConfiguration.objects.filter(pk=first.pk).update(expected_send_at=None)
+    assert tasks.deliver(first.pk) == "published"
+    first.refresh_from_db()
+    assert first.state == State.PUBLISHED and TraceEvent.objects.filter(kind="delivery.published").count() == 1
+
+
 def test_a_task_that_runs_before_its_slot_reschedules_itself_for_it(configuration, broker, scheduled):
     third = row(configuration, 2)
     assert third.expected_send_at > timezone.now() + dt.timedelta(seconds=20)

@@ -1,4 +1,4 @@
-"""emit() and emit_many(): the one way anything records and broadcasts trace events."""
+"""emit(), emit_many() and emit_if_changed(): the one way anything records and broadcasts trace events."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from functools import partial
 from typing import Any
 
 from channels.layers import get_channel_layer
-from django.db import transaction
+from django.db import connection, transaction
+from django.utils import timezone
 
 from vlp_site.trace.choices import Level
 from vlp_site.trace.models import TraceEvent
@@ -82,12 +83,61 @@ def emit_many(testbed, events: Sequence[Event], *, actor=None) -> list[TraceEven
     # bulk_create sets the primary keys (RETURNING) on PostgreSQL and SQLite alike, and
     # skips save()'s signal machinery, which nothing listens to for trace events.
     rows = TraceEvent.objects.bulk_create(rows)
+    _announce(testbed, rows)
+    return rows
+
+
+# A change and its event as one statement: the change's RETURNING row, if any, feeds
+# the event's INSERT (a data-modifying CTE, PostgreSQL only).
+_EMIT_IF_CHANGED_SQL = """
+WITH changed AS ({change})
+INSERT INTO trace_traceevent (testbed_id, time, level, kind, message, data, actor_id)
+SELECT %s, %s, %s, %s, %s, %s, NULL FROM changed RETURNING id
+"""
+
+
+def emit_if_changed(change: str, params: Sequence[Any], testbed, event: Event) -> TraceEvent | None:
+    """Run ``change`` — an ``UPDATE … RETURNING`` of at most one row, in raw SQL — and
+    record ``event`` if it changed a row, atomically; the event, or None if nothing changed.
+
+    For a conditional state change on a latency path (the delivery task's claim). On
+    PostgreSQL the change and its event are one statement, atomic without a
+    transaction block: one round trip instead of four (begin, update, insert,
+    commit). Elsewhere they run in a transaction. ``params`` must be adapted for the
+    database (``connection.ops.adapt_datetimefield_value`` for times).
+    """
+    if connection.vendor != "postgresql":
+        with transaction.atomic():
+            with connection.cursor() as cursor:
+                cursor.execute(change, params)
+                if cursor.fetchone() is None:
+                    return None
+            return emit_many(testbed, [event])[0]
+    row = TraceEvent(testbed=testbed, time=timezone.now(), kind=event.kind, message=event.message, level=event.level)
+    row.data = event.data or {}
+    data = TraceEvent._meta.get_field("data").get_db_prep_save(row.data, connection)
+    with connection.cursor() as cursor:
+        cursor.execute(
+            _EMIT_IF_CHANGED_SQL.format(change=change),
+            [*params, testbed.pk, row.time, row.level, row.kind, row.message, data],
+        )
+        inserted = cursor.fetchone()
+    if inserted is None:
+        return None
+    row.pk = inserted[0]
+    row._state.adding = False
+    _announce(testbed, [row])
+    return row
+
+
+def _announce(testbed, rows: Sequence[TraceEvent]) -> None:
+    # Logged now; pushed to the live trace once the surrounding transaction commits
+    # (at once outside one).
     payloads = []
     for event in rows:
         logger.log(_LOG_LEVELS.get(event.level, logging.INFO), "%s %s: %s", testbed.slug, event.kind, event.message)
         payloads.append(serialize_event(event))
     transaction.on_commit(lambda: _push(testbed.pk, payloads))
-    return rows
 
 
 def _push(testbed_id: int, payloads: list[dict[str, Any]]) -> None:

@@ -1,5 +1,7 @@
 from unittest import mock
 
+import pytest
+
 from vlp_site.trace.models import TraceEvent
 from vlp_site.trace.services import emit, group_name
 
@@ -75,3 +77,51 @@ def test_a_push_that_fails_inside_overlapped_is_logged_not_raised(testbed, caplo
             event = emit(testbed, "x.y", "still here")
     assert TraceEvent.objects.filter(pk=event.pk).exists()
     assert any("could not push" in r.getMessage() and r.exc_info for r in caplog.records)
+
+
+# --- emit_if_changed: a conditional change and its event, atomically
+
+_RENAME = "UPDATE nodes_testbed SET description = %s WHERE id = %s AND description = %s RETURNING id"
+
+
+def test_a_change_that_happens_records_its_event_and_pushes_it(testbed, django_capture_on_commit_callbacks):
+    from vlp_site.trace.services import Event, emit_if_changed
+
+    with mock.patch("vlp_site.trace.services.get_channel_layer") as layer:
+        layer.return_value.group_send = mock.AsyncMock()
+        with django_capture_on_commit_callbacks(execute=True):
+            event = emit_if_changed(
+                _RENAME, ["new", testbed.pk, testbed.description], testbed, Event("x.renamed", "renamed", data={"a": 1})
+            )
+    testbed.refresh_from_db()
+    assert testbed.description == "new"
+    stored = TraceEvent.objects.get(pk=event.pk)
+    assert (stored.kind, stored.message, stored.data, stored.level, stored.actor) == (
+        "x.renamed",
+        "renamed",
+        {"a": 1},
+        "info",
+        None,
+    )
+    ((group, message),) = [call.args for call in layer.return_value.group_send.call_args_list]
+    assert group == group_name(testbed.pk) and message["event"]["id"] == event.pk
+
+
+def test_a_change_that_does_not_happen_records_nothing(testbed):
+    from vlp_site.trace.services import Event, emit_if_changed
+
+    assert emit_if_changed(_RENAME, ["new", testbed.pk, "not the description"], testbed, Event("x.y", "m")) is None
+    assert not TraceEvent.objects.filter(kind="x.y").exists()
+
+
+@pytest.mark.django_db(transaction=True)  # no test transaction that would roll the change back anyway
+def test_an_event_that_cannot_be_saved_undoes_the_change(testbed):
+    from django.db import DatabaseError
+
+    from vlp_site.trace.services import Event, emit_if_changed
+
+    before = testbed.description
+    with pytest.raises(DatabaseError):  # the level breaks the trace's check constraint
+        emit_if_changed(_RENAME, ["new", testbed.pk, before], testbed, Event("x.y", "m", level="shouting"))
+    testbed.refresh_from_db()
+    assert testbed.description == before and not TraceEvent.objects.filter(kind="x.y").exists()

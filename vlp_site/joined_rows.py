@@ -1,0 +1,101 @@
+"""``select_related(…).get(pk=…)`` compiled once: a row with the rows its foreign keys lead to.
+
+The delivery task loads one node configuration with its node and testbed for every
+downlink, on the path from the API's POST to the broker. Building and compiling
+that queryset costs the ORM 0.3 ms warm and about 1 ms on a cold CPU, several
+times the query itself. Here the SQL is written once per database backend, and
+each value goes through its field's database converters exactly as the ORM's
+compiler applies them; the instances come from ``Model.from_db`` with every
+concrete field loaded, so they are the ORM's own (nothing deferred, saved and
+compared as usual).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from django.db import connections, models
+
+
+class JoinedRows:
+    """Load ``model`` by primary key with the chain of foreign keys ``path`` followed.
+
+    ``JoinedRows(NodeConfiguration, "node", "testbed").get(pk)`` answers what
+    ``NodeConfiguration.objects.select_related("node__testbed").get(pk=pk)`` answers,
+    or ``None`` where that raises ``DoesNotExist``. Every foreign key of the chain
+    must be non-null (an inner join).
+    """
+
+    def __init__(self, model: type[models.Model], *path: str):
+        self.chain: list[tuple[type[models.Model], models.ForeignKey | None]] = [(model, None)]
+        for name in path:
+            field = self.chain[-1][0]._meta.get_field(name)
+            if not isinstance(field, models.ForeignKey) or field.null:
+                raise ValueError(f"{name} is not a non-null foreign key of {self.chain[-1][0].__name__}")
+            self.chain.append((field.related_model, field))
+        self._compiled: dict[str, tuple[str, list[list[Callable[[Any], Any]]]]] = {}
+
+    def get(self, pk: Any, using: str = "default") -> models.Model | None:
+        connection = connections[using]
+        sql, converters = self._compile(connection)
+        with connection.cursor() as cursor:
+            cursor.execute(sql, [pk])
+            values = cursor.fetchone()
+        if values is None:
+            return None
+        instances, start = [], 0
+        for (model, _), field_converters in zip(self.chain, converters, strict=True):
+            fields = model._meta.concrete_fields
+            raw = values[start : start + len(fields)]
+            own = [convert(value) for convert, value in zip(field_converters, raw, strict=True)]
+            instances.append(model.from_db(using, [field.attname for field in fields], own))
+            start += len(fields)
+        for parent, child, (_, foreign_key) in zip(instances[:-1], instances[1:], self.chain[1:], strict=True):
+            setattr(parent, foreign_key.name, child)  # caches the related row, as select_related does
+        return instances[0]
+
+    def _compile(self, connection) -> tuple[str, list[list[Callable[[Any], Any]]]]:
+        compiled = self._compiled.get(connection.alias)
+        if compiled is None:
+            compiled = self._compiled[connection.alias] = self._build(connection)
+        return compiled
+
+    def _build(self, connection) -> tuple[str, list[list[Callable[[Any], Any]]]]:
+        quote = connection.ops.quote_name
+        columns, joins, converters = [], [], []
+        for index, (model, foreign_key) in enumerate(self.chain):
+            alias = f"t{index}"
+            if foreign_key is not None:
+                joins.append(
+                    f"JOIN {quote(model._meta.db_table)} {alias} "
+                    f"ON {alias}.{quote(foreign_key.target_field.column)} = t{index - 1}.{quote(foreign_key.column)}"
+                )
+            fields = model._meta.concrete_fields
+            columns += [f"{alias}.{quote(field.column)}" for field in fields]
+            converters.append([_converter(field, alias, connection) for field in fields])
+        root = self.chain[0][0]._meta
+        sql = (
+            f"SELECT {', '.join(columns)} FROM {quote(root.db_table)} t0 {' '.join(joins)} "
+            f"WHERE t0.{quote(root.pk.column)} = %s"
+        )
+        return sql, converters
+
+
+def _converter(field: models.Field, alias: str, connection) -> Callable[[Any], Any]:
+    # The backend's converters, then the field's: the order SQLCompiler.get_converters uses.
+    expression = field.get_col(alias)
+    steps = connection.ops.get_db_converters(expression) + field.get_db_converters(connection)
+    if not steps:
+        return _unchanged
+
+    def convert(value):
+        for step in steps:
+            value = step(value, expression, connection)
+        return value
+
+    return convert
+
+
+def _unchanged(value):
+    return value
