@@ -75,9 +75,6 @@ STEP = 4  # px each side of a rim crossing over which its height is measured
 # the half-height crossing against noise without moving it.
 RIM_TAPS = cv2.getGaussianKernel(5, 0.9, cv2.CV_32F).ravel()
 NO_POINTS = np.empty(0)
-# Windows of a split up to this many pixels are cut by one compiled call
-# (:func:`~.kernels.split_level`); above it OpenCV's vectorised passes are faster.
-SPLIT_KERNEL_MAX_PX = 30_000
 SPLIT_HALF_RES_PX = 6_000  # windows of a split above this are cut at half resolution
 # A candidate peaking here is clipped; refused, it is measured again at
 # ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
@@ -439,15 +436,10 @@ class BlobDetector:
         closing = max(1, self.closing_rows // k)
         for share in (0.4, 0.65, 0.85):
             level = base + share * (c.peak - base)
-            if roi.size <= SPLIT_KERNEL_MAX_PX:
-                # Threshold, vertical closing, 8-way labels and stats in one compiled
-                # call: OpenCV's results exactly, for a fraction of its four calls' cost.
-                count, sub, stats = kernels.split_level(roi, own, level, closing)
-            else:  # OpenCV's vectorised passes win on a large window
-                mask = ((roi > level) & (own > 0)).astype(np.uint8)
-                mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((closing, 1), np.uint8))
-                count, sub = cv2.connectedComponents(mask, connectivity=8)
-                stats = kernels.component_stats(sub, count)  # as connectedComponentsWithStats, cheaper
+            # Threshold, vertical closing, 8-way labels and stats in one compiled call:
+            # OpenCV's results exactly, at a third of its four calls' cost (windows of
+            # 3 600 to 90 000 px: 14 µs against 56, 125 µs against 343).
+            count, sub, stats = kernels.split_level(roi, own, level, closing)
             # Parts of joined nodes are each a fair share of the whole, not a fragment.
             least = 0.3 * min(c.x1 - c.x0, c.y1 - c.y0)
             parts = [

@@ -713,7 +713,6 @@ def warm_up() -> None:
     disk_area_rows(4.0, 4.0, 2.0, 8, 8)
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
     neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
-    component_stats(np.zeros((2, 2), np.int32), 1)
     split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
     green_block_means(np.zeros((4, 4, 3), np.uint8))
     small = np.zeros((2, 2), np.uint8)
@@ -722,36 +721,6 @@ def warm_up() -> None:
     ceiling_level(small, 2, 2, 4, 1.0, 1.0)
     closed_mask(small, 1.0, 3)
     label_runs(small)
-
-
-@njit(cache=True)
-def component_stats(labels, count):
-    """Per label 0 … count - 1 of a label image: left, top, width, height and area, as
-    ``cv2.connectedComponentsWithStats`` reports them (whose stats pass costs
-    several times its labelling on the small masks of a split); a label without
-    pixels (a mask with no background) gets zeros."""
-    h, w = labels.shape
-    stats = np.zeros((count, 5), np.int32)
-    x_lo = np.full(count, w, np.int32)
-    y_lo = np.full(count, h, np.int32)
-    x_hi = np.full(count, -1, np.int32)
-    y_hi = np.full(count, -1, np.int32)
-    for y in range(h):
-        for x in range(w):
-            q = labels[y, x]
-            stats[q, 4] += 1
-            if y < y_lo[q]:
-                y_lo[q] = y
-            y_hi[q] = y
-            if x < x_lo[q]:
-                x_lo[q] = x
-            if x > x_hi[q]:
-                x_hi[q] = x
-    for q in range(count):
-        if stats[q, 4]:
-            stats[q, 0], stats[q, 1] = x_lo[q], y_lo[q]
-            stats[q, 2], stats[q, 3] = x_hi[q] - x_lo[q] + 1, y_hi[q] - y_lo[q] + 1
-    return stats
 
 
 @njit(cache=True)
@@ -817,8 +786,9 @@ def split_level(roi, own, level, rows):
     """The parts of a candidate at one level of a split, in one call: the pixels of
     ``own`` (0/1) whose smoothed level ``roi`` (8-bit) exceeds ``level``, closed by a
     vertical line of ``rows`` pixels, labelled with 8-connectivity; returns the label
-    count (background included), the label image (int32) and the stats of
-    :func:`component_stats` (but for row 0, the background's, left at zeros).
+    count (background included), the label image (int32) and, per label, left, top,
+    width, height and area as ``cv2.connectedComponentsWithStats`` reports them (but
+    for row 0, the background's, left at zeros).
 
     It replaces a split's threshold, ``cv2.morphologyEx(MORPH_CLOSE)``,
     ``cv2.connectedComponents`` and stats pass, four calls a level on the windows of

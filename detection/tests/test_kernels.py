@@ -389,23 +389,12 @@ def _random_mask(seed: int, largest: int, least_share: float) -> np.ndarray:
     return (rng.random((h, w)) < rng.uniform(least_share, 0.9)).astype(np.uint8)
 
 
-@pytest.mark.parametrize("seed", range(8))
-def test_component_stats_match_opencvs(seed):
-    mask = _random_mask(seed, 60, 0.05)
-    if seed == 0:
-        mask[:] = 0  # background only
-    count, labels, want, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    count2, labels2 = cv2.connectedComponents(mask, connectivity=8)
-    assert count2 == count and np.array_equal(labels2, labels)
-    np.testing.assert_array_equal(kernels.component_stats(labels2, count2), want)
-
-
 def _split_level_opencv(roi, own, level, rows):
     """A split's level as the detector cut it with OpenCV (the reference)."""
     mask = ((roi > level) & (own > 0)).astype(np.uint8)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((rows, 1), np.uint8))
-    count, labels = cv2.connectedComponents(mask, connectivity=8)
-    return count, labels, kernels.component_stats(labels, count)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    return count, labels, stats
 
 
 def _split_windows():
