@@ -144,7 +144,8 @@ def test_the_answer_to_a_post_is_the_configuration_as_saved(client_for, users, n
 
 def test_a_post_of_one_node_takes_eight_queries(client_for, users, nodes):
     # Token or session user, testbed with the role, nodes; then in the transaction the
-    # testbed lock, the clash check, the configuration, the pacing, the rows and the
+    # testbed lock (where the database has row locks: SQLite's write transactions take
+    # turns without), the clash check, the configuration, the pacing, the rows and the
     # trace events (one INSERT). The answer is built without reading anything back.
     from django.db import connection
     from django.test.utils import CaptureQueriesContext
@@ -154,7 +155,8 @@ def test_a_post_of_one_node_takes_eight_queries(client_for, users, nodes):
         response = post(client, modulation="pwm", nodes=[nodes[0].dev_eui], frequency_hz=700, duty_cycle_pct=50)
     assert response.status_code == 201, response.content
     statements = [q["sql"] for q in queries.captured_queries if not q["sql"].startswith(("SAVEPOINT", "RELEASE"))]
-    assert len(statements) == 8, "\n".join(statements)  # force_authenticate: no token query here
+    expected = 8 if connection.features.has_select_for_update else 7
+    assert len(statements) == expected, "\n".join(statements)  # force_authenticate: no token query here
 
 
 def test_a_fingerprint_a_node_is_leaving_is_free_again(client_for, users, nodes):

@@ -98,3 +98,34 @@ def test_a_testbed_whose_data_rate_its_region_lacks_cannot_be_configured(testbed
     with pytest.raises(PlanningError, match="DR7 is not a LoRa downlink data rate of EU868"):
         configure(testbed, users["operator"], nodes)
     assert not NodeConfiguration.objects.exists()
+
+
+@pytest.mark.django_db(transaction=True)  # two connections, each in its own transaction
+def test_planners_of_one_testbed_take_turns_on_its_schedule_lock(testbed):
+    import threading
+    import time
+
+    from django.db import connection, connections, transaction
+
+    if not connection.features.has_select_for_update:
+        pytest.skip("SQLite has no row locks; its write transactions take turns instead")
+    locked, acquired_at = threading.Event(), []
+
+    def second_planner():
+        locked.wait(5)
+        try:
+            with transaction.atomic():
+                pacing.lock_schedule(testbed)
+                acquired_at.append(time.monotonic())
+        finally:
+            connections.close_all()
+
+    other = threading.Thread(target=second_planner)
+    other.start()
+    with transaction.atomic():
+        pacing.lock_schedule(testbed)
+        locked.set()
+        time.sleep(0.3)  # the other planner waits for this transaction
+        released_at = time.monotonic()
+    other.join(5)
+    assert acquired_at and acquired_at[0] >= released_at
