@@ -12,9 +12,9 @@ that happened emits a trace event. The Celery task (``configs.tasks.deliver``) a
 the listener (``configs.uplinks``) call these functions and nothing else.
 
 A publish is claimed before it is sent: the row becomes published and its trace
-event is saved, atomically (one statement on PostgreSQL); the event's push to the live trace is
-started before the downlink goes to the broker, and the two travel side by side
-(the task waits for both). The network server's sent can only follow the
+event is saved, atomically (one statement on PostgreSQL); the event's push to the
+live trace is started before the downlink goes to the broker, and the two travel
+side by side (the task waits for both). The network server's sent can only follow the
 downlink's round trip through the broker, the network server and the listener, so
 the browser sees published first. If the broker does not take the message, the row
 goes back to queued with the error as its reason and its next attempt reserved in
@@ -30,7 +30,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from django.conf import settings
-from django.db import IntegrityError, connection, transaction
+from django.db import IntegrityError, transaction
+from django.db import connection as database
 from django.utils import timezone
 
 from configs import codec, pacing
@@ -140,7 +141,7 @@ _CLAIM_SQL = (
 
 def _claim(row: NodeConfiguration, now: dt.datetime) -> bool:
     """Mark a queued row published, with its trace event, unless another run did first."""
-    adapt = connection.ops.adapt_datetimefield_value
+    adapt = database.ops.adapt_datetimefield_value
     params = [State.PUBLISHED.value, adapt(now), row.pk, State.QUEUED.value]
     if row.expected_send_at is None:
         change = _CLAIM_SQL.format(slot="IS NULL")
