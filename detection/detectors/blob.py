@@ -79,6 +79,10 @@ SPLIT_HALF_RES_PX = 6_000  # windows of a split above this are cut at half resol
 # A candidate peaking here is clipped; refused, it is measured again at
 # ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
 CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips below 255 in gray
+# Refused again, such a candidate is judged on the rim points of its clipped rows alone:
+# rows whose smoothed peak reaches this share of the candidate's height over its
+# background (:meth:`BlobDetector._verdict_on_clipped_rows`).
+CLIPPED_ROW_SHARE = 0.9
 # Rows at each end of a band left out of its second straightness test (the corners).
 STRAIGHT_TRIM = 0.2
 SOLID_BAND_ROWS = 0.9  # share of its rows a band's rim points must cover to be solid
@@ -267,14 +271,33 @@ class BlobDetector:
         again = dataclasses.replace(c, reject=None)  # same pixels; _measure_all redoes the rest
         self._measure_all(frame, [again], cut=self.clipped_cut)
         det = self._verdict(frame, again)
+        if det is None and c.reject == "not a circle":
+            det = self._verdict_on_clipped_rows(frame, c)
         if det is None:
             c.reject = again.reject if again.reject != "no fit" else c.reject
         return det
 
-    def _measure_all(self, frame: _Frame, cands: list[_Candidate], cut: float = 0.5) -> None:
+    def _verdict_on_clipped_rows(self, frame: _Frame, c: _Candidate) -> Detection | None:
+        """A clipped, striped node judged on the rim points of its clipped rows alone.
+
+        Far over full scale, a short pulse's rows all clip, and each one's rim
+        crossing lies the same way out in the optics' tail: on one circle, a little
+        larger than the disk. The rows between its stripes, and those just beyond its
+        top and bottom, are lit only by the blur of the clipped rows around them: their
+        runs are as wide as those rows' chords, not their own, and fall off the circle
+        inside the disk and outside it. Only a striped node's clipped rows come in
+        separate stripes: a fixture's bar clips in one run of rows, and its middle rows
+        alone fit a circle too loosely to tell its straight ends."""
+        again = dataclasses.replace(c, reject=None)
+        self._measure_all(frame, [again], floor=CLIPPED_ROW_SHARE * (c.peak - c.local))
+        if again.ys.size == 0 or not (np.diff(np.unique(again.ys)) > 1.0).any():
+            return None
+        return self._verdict(frame, again)
+
+    def _measure_all(self, frame: _Frame, cands: list[_Candidate], cut: float = 0.5, floor: float = 0.0) -> None:
         """Edge points (left and right rim crossings of each lit row, at ``cut`` of the
-        row's height), rim blur and circle fit of every candidate; the row work and
-        the fits run batched.
+        row's height; only rows standing ``floor`` or more over the background), rim
+        blur and circle fit of every candidate; the row work and the fits run batched.
 
         Each row is searched only near the candidate's own pixels in it (MARGIN px
         beyond them; farther pixels read as the local background), so a neighbour in
@@ -300,7 +323,7 @@ class BlobDetector:
             np.concatenate(grays), box[0], box[1], box[2], box[3],
             first.label_img, np.array(labels, np.int32), np.array(label_starts, np.intp),
             first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
-            max(self.min_contrast_dn, 4 * frame.noise), w, STEP, cut, 1,
+            max(self.min_contrast_dn, 4 * frame.noise, floor), w, STEP, cut, 1,
         )  # fmt: skip
         end = 0
         for c, fit, level, peak, (sigma, x_min, y_min, x_max, y_max, n) in zip(

@@ -226,6 +226,23 @@ def test_blob_finds_a_far_overexposed_node_by_its_outline_near_full_scale():
     assert best_iou(BlobDetector(**WITHOUT_THESE_PARTS).detect(image), obj["bbox"]) < 0.5
 
 
+@pytest.mark.parametrize(("phase", "psf"), [(0.1, 0.8), (0.3, 1.1)])
+def test_blob_finds_a_striped_node_far_over_full_scale_by_its_clipped_rows(phase, psf, monkeypatch):
+    # A 20 % pulse ten times over full scale: its stripes clip, and the rows between
+    # them are lit only by their blur, as wide as the stripes' chords, not their own.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 3000.0, 0.2)
+    optics = Optics(psf_sigma_px=psf, halo_fraction=0.03, bloom=0.3, jpeg_quality=None, background_dn=30.0)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.02, phase=phase)],
+        level=2500.0,
+        optics=optics,
+        cam=frames.camera(row_time_us=40.0, exposure_us=60.0),
+    )
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.7
+    monkeypatch.setattr(BlobDetector, "_verdict_on_clipped_rows", lambda self, frame, c: None)
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) < 0.5
+
+
 @pytest.mark.parametrize(("duty", "phase"), [(0.2, 0.7), (0.25, 0.4)])
 def test_blob_finds_a_node_that_shows_only_thin_bright_stripes(duty, phase):
     # A 30 µs exposure of a 20 % pulse at 1200 Hz: a few thin stripes down a 100-px disk.
