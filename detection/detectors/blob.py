@@ -427,14 +427,35 @@ class BlobDetector:
     def _rectangle_tilt(self, c: _Candidate) -> float | None:
         """How far (degrees) the rectangle that nearly all rim points lie on is turned
         from the rows and columns, or None when they lie on none."""
+        rect = self._rectangle(c)
+        if rect is None:
+            return None
+        turn = rect[2] % 90.0
+        return min(turn, 90.0 - turn)
+
+    def _rectangle(self, c: _Candidate) -> tuple | None:
+        """The smallest rectangle round the rim points (as ``cv2.minAreaRect`` gives
+        it) when nearly all of them lie on its sides, or None."""
         if c.xs.size < 2 * self.min_points:
             return None
         (cx, cy), (w, h), angle = cv2.minAreaRect(np.column_stack((c.xs, c.ys)).astype(np.float32))
         tol = max(RECTANGLE_TOLERANCE_PX, RECTANGLE_TOLERANCE * min(w, h))
         if kernels.share_on_rectangle(c.xs, c.ys, cx, cy, w, h, angle, tol) < RECTANGLE_SHARE:
             return None
-        turn = angle % 90.0
-        return min(turn, 90.0 - turn)
+        return (cx, cy), (w, h), angle
+
+    def _tilted_bar(self, c: _Candidate, fit: Fit) -> bool:
+        """A band whose rim points lie on a rectangle turned BAR_TILT_DEG or more from
+        the rows, and closer to it than to their circle. A node's short middle stripe
+        bulges by under the rectangle's tolerance, so its rim lies on a rectangle too,
+        which a few missing row ends can turn by degrees; but it lies on its circle
+        closer still, where a bar's straight ends leave its circle by pixels."""
+        tilt = self._rectangle_tilt(c)
+        if tilt is None or tilt < BAR_TILT_DEG:
+            return False
+        (cx, cy), (w, h), angle = self._rectangle(c)
+        rect, circle = kernels.rectangle_and_circle_rms(c.xs, c.ys, cx, cy, w, h, angle, fit.cx, fit.cy, fit.r)
+        return rect < circle
 
     def _split(self, frame: _Frame, c: _Candidate) -> list[Detection]:
         """Nodes whose halos merged into one candidate part at a higher threshold."""
@@ -589,12 +610,7 @@ class BlobDetector:
         # A node's stripes lie along the rows; a bar turned from them is a fixture
         # (its ends, no line in x of y, pass the test above). Cut by the frame, a
         # node's few rim points may lie on a turned rectangle too.
-        if (
-            not partial
-            and not any(cut)
-            and c.y_max - c.y_min < 1.6 * fit.r
-            and (self._rectangle_tilt(c) or 0.0) >= BAR_TILT_DEG
-        ):
+        if not partial and not any(cut) and c.y_max - c.y_min < 1.6 * fit.r and self._tilted_bar(c, fit):
             return "tilted bar"
         if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
             return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely

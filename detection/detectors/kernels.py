@@ -641,6 +641,26 @@ def share_on_rectangle(xs, ys, cx, cy, width, height, angle_deg, tol):
 
 
 @njit(cache=True)
+def rectangle_and_circle_rms(xs, ys, cx, cy, width, height, angle_deg, ccx, ccy, r):
+    """RMS distance of the points to the nearest side of a rectangle (centre, sides
+    and rotation as ``cv2.minAreaRect`` gives them), and to the circle (ccx, ccy, r)."""
+    if xs.size == 0:
+        return 0.0, 0.0
+    t = math.radians(angle_deg)
+    c, s = math.cos(t), math.sin(t)
+    hw, hh = 0.5 * width, 0.5 * height
+    rect = circle = 0.0
+    for i in range(xs.size):
+        dx, dy = xs[i] - cx, ys[i] - cy
+        u, v = abs(dx * c + dy * s), abs(dy * c - dx * s)
+        d = min(abs(u - hw), abs(v - hh))
+        rect += d * d
+        e = math.hypot(xs[i] - ccx, ys[i] - ccy) - r
+        circle += e * e
+    return math.sqrt(rect / xs.size), math.sqrt(circle / xs.size)
+
+
+@njit(cache=True)
 def disk_area_rows(cx, cy, r, w, h):
     """Area of the disk inside the frame [0, w) × [0, h), summed row by row."""
     total = 0.0
@@ -708,6 +728,7 @@ def warm_up() -> None:
     points = np.zeros(3)
     ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
     share_on_rectangle(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
+    rectangle_and_circle_rms(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     tilted_panels(np.zeros((2, 2), np.int32), np.zeros((1, 5), np.int32), np.zeros(1, np.intp), 1.5, 0.2, 1.0, 0.0, 0.8)
     side_straightness(points, points, 0.0, 0.0, 1.0)
     disk_area_rows(4.0, 4.0, 2.0, 8, 8)

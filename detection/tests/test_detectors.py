@@ -299,6 +299,20 @@ def test_blob_refuses_a_bar_turned_from_the_rows(half_long, angle, monkeypatch):
     assert len(BlobDetector().detect(image)) == 1
 
 
+def test_a_nodes_middle_stripe_on_a_turned_rectangle_is_no_bar():
+    # Rim points of a hard frame's node (radius 17.4 px): one bright stripe across its
+    # middle, the left ends of its two top rows missing. They lie on a rectangle
+    # turned 3.5° (a 1 px bulge is within its tolerance), but on their circle closer.
+    pts = [[48.2, 442.0], [48.5, 443.0], [15.11, 444.0], [48.72, 444.0], [14.89, 445.0], [48.91, 445.0]]
+    pts += [[14.72, 446.0], [49.11, 446.0], [14.59, 447.0], [49.26, 447.0], [14.53, 448.0], [49.34, 448.0]]
+    pts += [[14.55, 449.0], [49.32, 449.0], [14.62, 450.0], [49.27, 450.0], [14.68, 451.0], [49.22, 451.0]]
+    pts += [[14.77, 452.0], [49.04, 452.0], [14.95, 453.0], [48.76, 453.0], [15.24, 454.0], [48.49, 454.0]]
+    c = _rim_candidate(np.array(pts))
+    detector = BlobDetector()
+    assert detector._rectangle_tilt(c) >= blob.BAR_TILT_DEG
+    assert not detector._tilted_bar(c, c.fit)
+
+
 def _rim_candidate(points: np.ndarray) -> blob._Candidate:
     """A candidate whose rim points are ``points`` (rows' left and right ends)."""
     c = blob._Candidate([1], np.zeros((1, 1), np.int32), 0, 0, 0, 0, 1, 1)
