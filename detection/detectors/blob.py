@@ -163,7 +163,10 @@ class BlobDetector:
     max_edge_sigma_rel: float = 0.03
     min_edge_sigma: float = 0.7  # sharper than the optics allow: texture or compression edges
     min_points: int = 8
-    min_fill: float = 0.33  # share of the in-frame disk the candidate must cover
+    # Share of the in-frame disk the candidate must cover. A stripe period longer than
+    # the disk can leave one stripe on it, its cap alone: the thesis's 300 Hz node at
+    # 40 µs rows (83 rows a period, 61 rows of disk) showed caps of 0.30-0.33 of it.
+    min_fill: float = 0.30
     # ... or, when its rim points run down the whole disk, this share: a node whose
     # short exposure leaves only thin bright stripes.
     min_fill_striped: float = 0.2

@@ -226,7 +226,7 @@ def test_blob_finds_a_far_overexposed_node_by_its_outline_near_full_scale():
     assert best_iou(BlobDetector(**WITHOUT_THESE_PARTS).detect(image), obj["bbox"]) < 0.5
 
 
-@pytest.mark.parametrize(("phase", "psf"), [(0.1, 0.8), (0.3, 1.1)])
+@pytest.mark.parametrize(("phase", "psf"), [(0.3, 0.8), (0.1, 1.1)])
 def test_blob_finds_a_striped_node_far_over_full_scale_by_its_clipped_rows(phase, psf, monkeypatch):
     # A 20 % pulse ten times over full scale: its stripes clip, and the rows between
     # them are lit only by their blur, as wide as the stripes' chords, not their own.
@@ -241,6 +241,22 @@ def test_blob_finds_a_striped_node_far_over_full_scale_by_its_clipped_rows(phase
     assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.7
     monkeypatch.setattr(BlobDetector, "_verdict_on_clipped_rows", lambda self, frame, c: None)
     assert best_iou(BlobDetector().detect(image), obj["bbox"]) < 0.5
+
+
+@pytest.mark.parametrize(("duty", "phase"), [(0.2, 0.225), (0.3, 0.25)])
+def test_blob_finds_a_node_that_shows_one_stripe_across_its_cap(duty, phase):
+    # 300 Hz read at 40 µs rows: 83 rows a period over a 60-row disk, so one stripe
+    # lights only the disk's lower cap (with its blur, under a third of the disk).
+    node = NodeLight("A", 0.0, 0.0, "pwm", 300.0, duty)
+    optics = Optics(halo_fraction=0.05, halo_sigma_rel=0.5, jpeg_quality=None, background_dn=15.0, read_noise_dn=1.5)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.06, phase=phase)],
+        level=150.0,
+        optics=optics,
+        cam=frames.camera(row_time_us=40.0, exposure_us=200.0),
+    )
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.85
+    assert best_iou(BlobDetector(min_fill=0.33).detect(image), obj["bbox"]) < 0.5
 
 
 @pytest.mark.parametrize(("duty", "phase"), [(0.2, 0.7), (0.25, 0.4)])
