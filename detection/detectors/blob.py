@@ -66,7 +66,7 @@ import numpy as np
 
 from detection.detectors import kernels
 from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
-from detection.detectors.circles import Fit, fits_from_rows
+from detection.detectors.circles import Fit, fit_circles, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
 
 MARGIN = 4  # px around a candidate searched for its rim
@@ -83,6 +83,11 @@ CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips b
 # rows whose smoothed peak reaches this share of the candidate's height over its
 # background (:meth:`BlobDetector._verdict_on_clipped_rows`).
 CLIPPED_ROW_SHARE = 0.9
+# ... and then as a disk swept along the columns by one of these (px): the sensor's
+# blooming (charge spilling mostly along the columns, about 2.5 rows of spread) fills
+# rows above and below a node far over full scale, less so beside it
+# (:meth:`BlobDetector._verdict_unbloomed`).
+BLOOM_SWEEPS_PX = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 # Rows at each end of a band left out of its second straightness test (the corners).
 STRAIGHT_TRIM = 0.2
 SOLID_BAND_ROWS = 0.9  # share of its rows a band's rim points must cover to be solid
@@ -275,10 +280,36 @@ class BlobDetector:
         self._measure_all(frame, [again], cut=self.clipped_cut)
         det = self._verdict(frame, again)
         if det is None and c.reject == "not a circle":
-            det = self._verdict_on_clipped_rows(frame, c)
+            det = self._verdict_on_clipped_rows(frame, c) or self._verdict_unbloomed(frame, c)
         if det is None:
             c.reject = again.reject if again.reject != "no fit" else c.reject
         return det
+
+    def _verdict_unbloomed(self, frame: _Frame, c: _Candidate) -> Detection | None:
+        """A clipped node whose outline blooming stretched along the columns, judged
+        with its rim points moved back by the sweep that best makes them a circle.
+
+        Charge over full scale spills mostly along the columns: it lifts the rows above
+        and below a node's disk past the half-height cut, much less the columns beside
+        it. Its outline is the disk swept up and down by a few pixels: the rim's rows
+        nearer than the sweep to the centre end on the disk's widest chord, those
+        beyond on the disk moved up (or down) by the sweep. Not for a candidate the
+        frame cuts: a panel's corner there bends to a circle by some sweep too."""
+        if c.fit is None or c.xs.size < 2 * self.min_points or any(self._cut_by_frame(frame, c)):
+            return None
+        n, k = c.xs.size, len(BLOOM_SWEEPS_PX)
+        dy = c.ys - c.fit.cy
+        ys = np.concatenate([c.ys - np.clip(dy, -sweep, sweep) for sweep in BLOOM_SWEEPS_PX])
+        fits = fit_circles(np.tile(c.xs, k), ys, np.repeat(np.arange(k), n), k)
+        good = [(self._quality(f), i) for i, f in enumerate(fits) if self._good(f, frame)]
+        if not good:
+            return None
+        _, i = max(good)
+        moved = ys[i * n : (i + 1) * n]
+        again = dataclasses.replace(
+            c, reject=None, ys=moved, fit=fits[i], y_min=float(moved.min()), y_max=float(moved.max())
+        )
+        return self._verdict(frame, again)
 
     def _verdict_on_clipped_rows(self, frame: _Frame, c: _Candidate) -> Detection | None:
         """A clipped, striped node judged on the rim points of its clipped rows alone.
@@ -529,13 +560,17 @@ class BlobDetector:
             return False
         return fit.inliers >= self.min_inliers and fit.rms <= max(self.max_abs_rms, self.max_rel_rms * fit.r)
 
+    def _quality(self, fit: Fit) -> float:
+        """How well the points hold to the circle: inlier share, less for their RMS."""
+        return (1.0 - fit.rms / (self.max_rel_rms * fit.r + self.max_abs_rms)) * fit.inliers
+
     def _verdict(self, frame: _Frame, c: _Candidate, allow_straight: bool = False) -> Detection | None:
         """The detection this candidate is, or None (the reason is left in ``c.reject``)."""
         c.reject = self._reject(frame, c, allow_straight=allow_straight)
         if c.reject:
             return None
         fit = c.fit
-        quality = (1.0 - fit.rms / (self.max_rel_rms * fit.r + self.max_abs_rms)) * fit.inliers
+        quality = self._quality(fit)
         sharp = 1.0 / (1.0 + max(0.0, c.sigma - 0.8))
         support = min(1.0, c.xs.size / (1.5 * fit.r))
         score = max(0.01, min(1.0, quality * sharp * support))
@@ -566,7 +601,7 @@ class BlobDetector:
             return "not a circle"
         # Cut by the frame, a panel's corner leaves two straight sides that a circle
         # follows but loosely; a node's arc stays on its circle there too.
-        cut = (c.x0 <= 0, c.y0 <= 0, c.x1 >= frame.w, c.y1 >= frame.h)  # left, top, right, bottom
+        cut = self._cut_by_frame(frame, c)  # left, top, right, bottom
         if fit.inliers < self.min_inliers_at_edge and any(cut):
             return "not a circle"
         # A sliver along the border is too little of anything to fit its radius.
@@ -618,6 +653,11 @@ class BlobDetector:
         if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
             return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely
         return None
+
+    @staticmethod
+    def _cut_by_frame(frame: _Frame, c: _Candidate) -> tuple[bool, bool, bool, bool]:
+        """Whether the frame's left, top, right and bottom border cut the candidate."""
+        return c.x0 <= 0, c.y0 <= 0, c.x1 >= frame.w, c.y1 >= frame.h
 
     def _spill(self, c: _Candidate, fit: Fit, reach: float) -> float:
         """Share of the candidate's pixels farther than ``reach`` from the circle's centre."""

@@ -240,6 +240,35 @@ def test_blob_finds_a_striped_node_far_over_full_scale_by_its_clipped_rows(phase
     )
     assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.7
     monkeypatch.setattr(BlobDetector, "_verdict_on_clipped_rows", lambda self, frame, c: None)
+    monkeypatch.setattr(BlobDetector, "_verdict_unbloomed", lambda self, frame, c: None)  # a looser fit of it
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) < 0.5
+
+
+@pytest.mark.parametrize(
+    ("radius_m", "level", "frequency", "exposure_us", "row_time_us", "phase", "psf", "bloom", "halo", "duty"),
+    [
+        (0.02, 2958.6, 1190.3, 226.26, 30.519, 0.465, 0.767, 0.583, 0.1, 0.7),
+        (0.018, 2417.64, 885.769, 133.045, 38.557, 0.538, 0.615, 0.255, 0.141, 0.5),
+    ],
+)
+def test_blob_finds_a_node_whose_blooming_stretched_it_along_the_columns(
+    radius_m, level, frequency, exposure_us, row_time_us, phase, psf, bloom, halo, duty, monkeypatch
+):
+    # A pulse ten times over full scale with blooming: the charge spilling along the
+    # columns fills its short dips and lifts the rows above and below the disk, so its
+    # outline is the disk swept up and down, no circle.
+    node = NodeLight("A", 0.0, 0.0, "pwm", frequency, duty)
+    optics = Optics(
+        psf_sigma_px=psf, halo_fraction=halo, halo_sigma_rel=0.5, bloom=bloom, jpeg_quality=None, background_dn=20.0
+    )
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=radius_m, phase=phase)],
+        level=level,
+        optics=optics,
+        cam=frames.camera(row_time_us=row_time_us, exposure_us=exposure_us),
+    )
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.55  # its half height lies out in the tail
+    monkeypatch.setattr(BlobDetector, "_verdict_unbloomed", lambda self, frame, c: None)
     assert best_iou(BlobDetector().detect(image), obj["bbox"]) < 0.5
 
 
