@@ -66,7 +66,7 @@ import numpy as np
 
 from detection.detectors import kernels
 from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
-from detection.detectors.circles import Fit, fit_circles, fits_from_rows
+from detection.detectors.circles import Fit, fit_circle_of_radius, fit_circles, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
 
 MARGIN = 4  # px around a candidate searched for its rim
@@ -259,10 +259,17 @@ class BlobDetector:
             return []
         out = []
         for c in bands:
-            if abs(c.fit.r - size) <= BAND_SIZE_TOLERANCE * size:
-                det = self._verdict(frame, c, allow_straight=True)
-                if det is not None:
-                    out.append(det)
+            if abs(c.fit.r - size) > BAND_SIZE_TOLERANCE * size:
+                # A band a few rows high bends too little to fix its own radius (a
+                # saturated node's reads large besides): its rim on the circle of the
+                # frame's node size is a node's stripe too.
+                fit = fit_circle_of_radius(c.xs, c.ys, size, c.fit.cx, c.fit.cy)
+                if not self._good(fit, frame):
+                    continue
+                c = dataclasses.replace(c, fit=fit)
+            det = self._verdict(frame, c, allow_straight=True)
+            if det is not None:
+                out.append(det)
         return out
 
     # --- measuring a candidate ----------------------------------------------------------

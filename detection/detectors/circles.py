@@ -67,3 +67,33 @@ def fit_circle(xs: np.ndarray, ys: np.ndarray) -> Fit | None:
     if xs.size < 5:
         return None
     return fit_circles(np.asarray(xs, float), np.asarray(ys, float), np.zeros(xs.size, dtype=np.intp), 1)[0]
+
+
+# Gauss-Newton steps of a circle of known radius: from a fitted circle's centre, a
+# few steps settle it to well under a hundredth of a pixel.
+KNOWN_RADIUS_STEPS = 5
+
+
+def fit_circle_of_radius(xs: np.ndarray, ys: np.ndarray, r: float, cx: float, cy: float) -> Fit | None:
+    """The circle of radius ``r`` nearest the points (least squares on the geometric
+    distance, from the centre ``cx, cy``); inliers and RMS as :func:`fit_circle`'s."""
+    if xs.size < 5:
+        return None
+    for _ in range(KNOWN_RADIUS_STEPS):
+        dx, dy = xs - cx, ys - cy
+        d = np.hypot(dx, dy) + 1e-9
+        res = d - r
+        jx, jy = dx / d, dy / d  # minus the residuals' gradient in the centre
+        a, b, c = (jx * jx).sum(), (jx * jy).sum(), (jy * jy).sum()
+        det = a * c - b * b
+        if not abs(det) > 1e-12:
+            return None
+        u, v = (jx * res).sum(), (jy * res).sum()
+        cx, cy = cx + (c * u - b * v) / det, cy + (a * v - b * u) / det
+    res = np.hypot(xs - cx, ys - cy) - r
+    inside = np.abs(res) < max(1.5, 0.06 * r)
+    if not inside.any():
+        return None
+    return Fit(
+        float(cx), float(cy), float(r), float(np.sqrt((res[inside] ** 2).mean())), float(inside.mean()), int(xs.size)
+    )

@@ -7,7 +7,7 @@ from detection.camera import Pose
 from detection.detectors import available, blob, get_detector
 from detection.detectors.base import make_detection
 from detection.detectors.blob import BlobDetector
-from detection.detectors.circles import Fit, fit_circle, fit_circles
+from detection.detectors.circles import Fit, fit_circle, fit_circle_of_radius, fit_circles
 from detection.lights import NodeLight
 from detection.render.frame import Optics
 from detection.tests import frames
@@ -179,6 +179,16 @@ def test_the_circle_fit_sorts_points_given_out_of_group_order():
     assert all(abs(f.r - 12) < 1e-6 for f in fits)
 
 
+def test_a_circle_of_known_radius_is_fitted_from_a_short_arc():
+    # An arc of 60° (a band's side): its own radius is loose, its centre at a known radius is not.
+    rng = np.random.default_rng(5)
+    t = np.linspace(-0.5, 0.5, 12)
+    xs, ys = 5.0 + 10.0 * np.cos(t) + rng.normal(0, 0.05, t.size), 7.0 + 10.0 * np.sin(t)
+    fit = fit_circle_of_radius(xs, ys, 10.0, 6.0, 6.0)
+    assert fit.r == 10.0 and fit.inliers == 1.0 and fit.rms < 0.1
+    assert abs(fit.cx - 5.0) < 0.1 and abs(fit.cy - 7.0) < 0.1
+
+
 def test_the_symmetric_solver_agrees_with_lapack_and_flags_singular_systems():
     rng = np.random.default_rng(3)
     m = rng.normal(size=(5, 3, 3))
@@ -300,6 +310,25 @@ def test_blob_finds_a_node_that_shows_only_thin_bright_stripes(duty, phase):
     (det,) = BlobDetector().detect(image)
     assert frames.iou(det.bbox, obj["bbox"]) > 0.8
     assert best_iou(BlobDetector(**WITHOUT_THESE_PARTS).detect(image), obj["bbox"]) < 0.5
+
+
+@pytest.mark.parametrize(("level", "phase"), [(400.0, 0.0), (500.0, 0.225)])
+def test_blob_finds_a_small_nodes_one_stripe_on_the_circle_of_the_frames_node_size(level, phase, monkeypatch):
+    # One stripe eight rows high across a node of radius 8 px: its sides bend too
+    # little to fix its own radius (10-20 % short), but they lie on the circle of the
+    # radius the frame's two whole nodes share.
+    a = NodeLight("A", 0.0, 0.0, "pwm", 942.0, 0.3)
+    b, c = NodeLight("B", 0.2, 0.1, "sin", 762.0, 0.5), NodeLight("C", -0.2, -0.1, "pwm", 1779.0, 0.4)
+    sources = [frames.node_source(a, radius_m=0.016, phase=phase)]
+    sources += [frames.node_source(b, radius_m=0.016), frames.node_source(c, radius_m=0.016)]
+    optics = Optics(psf_sigma_px=1.0, halo_fraction=0.03, bloom=0.3, jpeg_quality=None, background_dn=15.0)
+    image, objects, _ = frames.render(
+        sources, level=level, optics=optics, cam=frames.camera(row_time_us=34.3, exposure_us=473.0)
+    )
+    dets = BlobDetector().detect(image)
+    assert len(dets) == 3 and all(best_iou(dets, o["bbox"]) > 0.8 for o in objects)
+    monkeypatch.setattr(blob, "fit_circle_of_radius", lambda xs, ys, r, cx, cy: None)
+    assert best_iou(BlobDetector().detect(image), objects[0]["bbox"]) < 0.5
 
 
 def test_blob_keeps_one_of_two_overlapping_circles():
