@@ -99,6 +99,10 @@ WHOLE_NODE_POINTS = 2.0
 # A candidate with this share of its rim points on the sides of their smallest
 # enclosing rectangle (within the larger tolerance) is a fixture and is not split.
 RECTANGLE_SHARE = 0.8
+# Rim points lie up to this far out of a disk (its blur, a clipped node's optics' tail):
+# a candidate reaching no farther than its radius plus this from the border cutting it
+# shows half its disk or less.
+HALF_DISK_BLUR_PX = 2.0
 BAR_TILT_DEG = 2.5  # a band on a rectangle turned this far from the rows is a fixture's bar
 FIXTURE_SHAPE_MIN_PX = 3000  # smaller candidates are split whatever their shape (about a disk of radius 31)
 RECTANGLE_TOLERANCE_PX = 1.5
@@ -615,6 +619,14 @@ class BlobDetector:
         reach = (c.x_max + 1.0, c.y_max + 1.0, frame.w - c.x_min, frame.h - c.y_min)
         if any(is_cut and extent < self.min_sliver_px for is_cut, extent in zip(cut, reach, strict=True)):
             return "mostly outside the frame"
+        # Cut to half its disk or less, an arc must hold to its circle by a share of its
+        # radius alone: the absolute floor of the RMS, meant for small whole outlines,
+        # let the two straight sides of a small panel's corner pass.
+        half = fit.r + HALF_DISK_BLUR_PX
+        if fit.rms > self.max_rel_rms * fit.r and any(
+            is_cut and extent <= half for is_cut, extent in zip(cut, reach, strict=True)
+        ):
+            return "not a circle"
         if c.sigma > max(self.max_edge_sigma, self.max_edge_sigma_rel * fit.r):
             return "soft rim"  # a reflection or an out-of-focus glow
         if c.sigma < self.min_edge_sigma:

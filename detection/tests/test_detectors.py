@@ -387,6 +387,31 @@ def test_a_nodes_middle_stripe_on_a_turned_rectangle_is_no_bar():
     assert not detector._tilted_bar(c, c.fit)
 
 
+@pytest.mark.parametrize(("x", "angle", "half_long"), [(-0.68, 0.6, 0.05), (-0.675, 1.0, 0.05), (-0.655, 0.8, 0.03)])
+def test_blob_refuses_a_small_panels_corner_the_frame_cuts(x, angle, half_long, monkeypatch):
+    # A tilted panel's corner poking 6-10 px into the frame: its two straight sides fit
+    # a circle of radius 6-9 px within the 0.75 px floor of the RMS, not within 5 % of r.
+    image, _, _ = frames.render(
+        [frames.panel(x, 0.05, half_long, 0.5 * half_long, angle=angle)],
+        level=900.0,
+        cam=frames.camera(exposure_us=2000.0),
+    )
+    assert BlobDetector().detect(image) == []
+    monkeypatch.setattr(blob, "HALF_DISK_BLUR_PX", -1e9)  # no candidate counts as cut to its half
+    assert len(BlobDetector().detect(image)) == 1
+
+
+@pytest.mark.parametrize(("x", "level"), [(-0.645, 2000.0), (-0.64, 300.0), (-0.64, 2000.0), (-0.635, 600.0)])
+def test_blob_finds_a_small_node_the_frame_cuts_to_its_half(x, level):
+    # A node of radius 8 px, a quarter to two thirds of it in the frame: its arc holds
+    # to its circle within 5 % of the radius, clipped or not.
+    node = NodeLight("A", x, 0.05, "pwm", 2000.0, 0.5)
+    image, (obj,), _ = frames.render(
+        [frames.node_source(node, radius_m=0.016)], level=level, cam=frames.camera(exposure_us=2000.0)
+    )
+    assert best_iou(BlobDetector().detect(image), obj["bbox"]) > 0.6
+
+
 def _rim_candidate(points: np.ndarray) -> blob._Candidate:
     """A candidate whose rim points are ``points`` (rows' left and right ends)."""
     c = blob._Candidate([1], np.zeros((1, 1), np.int32), 0, 0, 0, 0, 1, 1)
