@@ -14,8 +14,10 @@ light's own swing (a row averages the light over the exposure: a PWM pulse
 shorter than the exposure never reaches its on level, a sine loses
 ``|sinc(f·exposure)|``; of a saturated node's stripes only what stays below full
 scale and is not filled by blooming is left; the renderer records this as
-``stripe_contrast``). Only these nodes can be asked to be named from their
-stripes; identification and frequency accuracy are reported on them separately.
+``stripe_contrast``, the swing that ``RESOLVE_MIN_PERIODS`` of its periods keep, so
+that one dip left at a bloomed disk's edge is not taken for a resolved pattern).
+Only these nodes can be asked to be named from their stripes; identification and
+frequency accuracy are reported on them separately.
 """
 
 from __future__ import annotations

@@ -37,6 +37,10 @@ LIT_MIN_DN = 25.0
 # Ground truth below this visible fraction of the full disk is "ignore": neither a
 # miss when not found nor a false alarm when found.
 MIN_VISIBLE_FRACTION = 0.3
+# A node's recorded stripe contrast is what this many of its stripe periods keep: the
+# periods a frame must show for its stripes to count as resolved
+# (``detection.evaluation.RESOLVE_MIN_PERIODS``).
+CONTRAST_PERIODS = 3
 
 
 @dataclass
@@ -186,7 +190,7 @@ def render_frame(
             "center": [round(u0, 3), round(v0, 3)],
         }
         if src.kind == "node":
-            entry.update(_node_truth(src, u0, v0, ext, W, H, mod, rows, scale, optics))
+            entry.update(_node_truth(src, u0, v0, ext, W, H, mod, rows, scale, optics, row_time))
             objects.append(entry)
         else:
             entry["bbox"] = _clip_box(u0 - ext, v0 - ext, u0 + ext, v0 + ext, W, H)
@@ -224,7 +228,7 @@ def _clip_box(x0: float, y0: float, x1: float, y1: float, W: int, H: int) -> lis
     return [round(cx0, 2), round(cy0, 2), round(cx1 - cx0, 2), round(cy1 - cy0, 2)]
 
 
-def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics) -> dict:
+def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics, row_time_us) -> dict:
     """Box, circle and visibility of a node in this frame."""
     box = _clip_box(u0 - r, v0 - r, u0 + r, v0 + r, W, H)
     full_area = math.pi * r * r
@@ -243,7 +247,8 @@ def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics) -> dict:
         lit_rows = (row_signal >= max(LIT_MIN_DN, LIT_FRACTION * min(level, 255.0))) & (
             row_signal >= optics.background_dn * 0.5 + LIT_MIN_DN
         )
-    contrast = _recorded_contrast(src.wave, row_mod * level, level, optics) if ys.size else 0.0
+    period_rows = 1e6 / (src.wave.frequency_hz * row_time_us) if src.wave.frequency_hz > 0 else math.inf
+    contrast = _recorded_contrast(src.wave, row_mod * level, level, optics, period_rows) if ys.size else 0.0
     in_area = float(in_frame.sum())
     lit_area = float(in_frame[lit_rows].sum())
     visible = lit_area / full_area if full_area > 0 else 0.0
@@ -261,15 +266,24 @@ def _node_truth(src, u0, v0, r, W, H, mod, rows, scale, optics) -> dict:
         "saturated": bool(level > 255.0),
         "on_level_dn": round(float(level), 1),  # its signal fully on, before clipping
         # Peak-to-peak of its rows as recorded (exposure blur, blooming and 8-bit
-        # clipping applied), relative to its light's own swing clipped the same way.
+        # clipping applied), relative to its light's own swing clipped the same way:
+        # what CONTRAST_PERIODS of its stripe periods keep.
         "stripe_contrast": round(float(contrast), 4),
     }
 
 
-def _recorded_contrast(wave, row_signal: np.ndarray, level: float, optics: Optics) -> float:
+def _recorded_contrast(
+    wave, row_signal: np.ndarray, level: float, optics: Optics, period_rows: float = math.inf
+) -> float:
     """What the sensor keeps of a node's stripes: its row signal with the column
     blooming of :func:`_sensor` and the full-scale clip, peak to peak, over the swing
-    of the light itself (instantaneous off to on) clipped alike."""
+    of the light itself (instantaneous off to on) clipped alike.
+
+    Where the rows hold CONTRAST_PERIODS whole periods of ``period_rows`` rows or
+    more, it is the contrast that that many periods keep (the CONTRAST_PERIODS-th
+    best period's): far over full scale, blooming fills the dips inside the disk but
+    the one at its top or bottom edge, where charge spills in from one side only,
+    and one dip is no stripe pattern a frame resolves."""
     sig = np.asarray(row_signal, dtype=np.float32).reshape(-1, 1)
     excess = np.maximum(sig - 255.0, 0.0)
     if optics.bloom > 0 and float(excess.max()) > 0:
@@ -282,7 +296,19 @@ def _recorded_contrast(wave, row_signal: np.ndarray, level: float, optics: Optic
     else:
         return 0.0
     full = min(255.0, hi * level) - min(255.0, lo * level)
-    return float((sig.max() - sig.min()) / full) if full > 1e-6 else 0.0
+    if full <= 1e-6:
+        return 0.0
+    sig = sig.ravel()
+    periods = int(sig.size // period_rows) if math.isfinite(period_rows) else 0
+    if periods < CONTRAST_PERIODS:
+        return float((sig.max() - sig.min()) / full)
+    # Consecutive whole periods from the first row: each holds a full swing of a steady
+    # pattern, whatever its phase.
+    edges = np.round(np.arange(periods + 1) * period_rows).astype(int)
+    swings = sorted(
+        (float(sig[a:b].max() - sig[a:b].min()) for a, b in zip(edges[:-1], edges[1:], strict=True)), reverse=True
+    )
+    return swings[CONTRAST_PERIODS - 1] / full
 
 
 def _background(W: int, H: int, optics: Optics, rng: np.random.Generator) -> np.ndarray:

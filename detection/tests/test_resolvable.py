@@ -1,6 +1,7 @@
 """The rule that says which nodes a frame resolves the stripes of, and what the
 pipeline does with the ones it does not."""
 
+import numpy as np
 import pytest
 
 from detection.detectors.base import Detection
@@ -80,3 +81,37 @@ def test_a_duty_blurred_into_a_bound_still_names_its_node_by_frequency():
     d.extra["duty_range"] = (0.0, 0.57)  # ... unless the exposure made every pulse read wide
     identify([d], nodes)
     assert d.node == "A"
+
+
+# --- what the renderer records: the contrast that three of a node's periods keep
+
+
+def _pwm_rows(periods: int, period_rows: int, dips: list[float]) -> np.ndarray:
+    """A row signal of whole PWM periods (DN): on at 255, each period's dip at its level."""
+    rows = []
+    for i in range(periods):
+        rows += [255.0] * (period_rows - 3) + [dips[i % len(dips)]] * 3
+    return np.array(rows)
+
+
+def test_the_recorded_contrast_is_what_three_periods_keep_not_one_dip():
+    from detection.render.frame import Optics, _recorded_contrast
+    from detection.render.physics import Waveform
+
+    wave, optics = Waveform("pwm", 1000.0, 0.8), Optics(bloom=0.0)
+    # Far over full scale, blooming fills every dip but the one at the disk's edge.
+    one_dip = _pwm_rows(5, 20, [0.0, 240.0, 240.0, 240.0, 240.0])
+    assert _recorded_contrast(wave, one_dip, 2550.0, optics, 20.0) == pytest.approx(15 / 255)
+    assert _recorded_contrast(wave, one_dip, 2550.0, optics) == pytest.approx(1.0)  # no period known: peak to peak
+    # A steady pattern keeps its swing in every period, whatever its phase.
+    steady = _pwm_rows(5, 20, [51.0])[7:]
+    assert _recorded_contrast(wave, steady, 2550.0, optics, 20.0) == pytest.approx(204 / 255)
+    # Under three whole periods there is no third one to ask: peak to peak.
+    assert _recorded_contrast(wave, one_dip[:50], 2550.0, optics, 20.0) == pytest.approx(1.0)
+
+
+def test_the_renderer_asks_for_the_periods_the_rule_needs():
+    from detection.evaluation import RESOLVE_MIN_PERIODS
+    from detection.render.frame import CONTRAST_PERIODS
+
+    assert CONTRAST_PERIODS == RESOLVE_MIN_PERIODS
