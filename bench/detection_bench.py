@@ -46,6 +46,9 @@ TARGET_RECALL = 0.995
 TARGET_PRECISION = 0.990
 TARGET_RESOLVED_ACCURACY = 0.98
 TARGET_WRONG_SHARE = 0.005
+# "Frequency estimate within 1 % where >= 3 periods are visible": read, as the naming
+# target, on the nodes whose frame resolves their stripes (>= 3 periods, sharp enough).
+TARGET_FREQ_WITHIN_1PCT = 0.98
 TARGET_MS = {"640x480": 0.5, "1280x720": 1.5, "7008x4672": 100.0}
 TARGET_SPEEDUP = 3.0
 
@@ -106,7 +109,10 @@ def verdicts(results: dict) -> dict:
             "beats thesis recall": ours["recall"] > THESIS["recall"],
             "beats thesis precision": ours["precision"] > THESIS["precision"],
             "beats thesis F1": ours["f1"] > THESIS["f1"],
-            "resolvable nodes named >= 98 %": resolved["accuracy"] is None or resolved["accuracy"] >= 0.98,
+            "resolvable nodes named >= 98 %": resolved["accuracy"] is None
+            or resolved["accuracy"] >= TARGET_RESOLVED_ACCURACY,
+            "frequency within 1 % on resolvable nodes >= 98 %": resolved["frequency_within_1pct"] is None
+            or resolved["frequency_within_1pct"] >= TARGET_FREQ_WITHIN_1PCT,
             "wrong names <= 0.5 % of detections": (ident["wrong_share_of_detections"] or 0.0) <= TARGET_WRONG_SHARE,
         }
         loc = ours["localisation"]
