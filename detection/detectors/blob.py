@@ -467,16 +467,13 @@ class BlobDetector:
 
     def _rectangular(self, c: _Candidate) -> bool:
         """Nearly all rim points on the sides of their smallest enclosing rectangle."""
-        return self._rectangle_tilt(c) is not None
+        return self._rectangle(c) is not None
 
     def _rectangle_tilt(self, c: _Candidate) -> float | None:
         """How far (degrees) the rectangle that nearly all rim points lie on is turned
         from the rows and columns, or None when they lie on none."""
         rect = self._rectangle(c)
-        if rect is None:
-            return None
-        turn = rect[2] % 90.0
-        return min(turn, 90.0 - turn)
+        return None if rect is None else _turn_from_axes(rect[2])
 
     def _rectangle(self, c: _Candidate) -> tuple | None:
         """The smallest rectangle round the rim points (as ``cv2.minAreaRect`` gives
@@ -495,10 +492,12 @@ class BlobDetector:
         bulges by under the rectangle's tolerance, so its rim lies on a rectangle too,
         which a few missing row ends can turn by degrees; but it lies on its circle
         closer still, where a bar's straight ends leave its circle by pixels."""
-        tilt = self._rectangle_tilt(c)
-        if tilt is None or tilt < BAR_TILT_DEG:
+        rect = self._rectangle(c)
+        if rect is None:
             return False
-        (cx, cy), (w, h), angle = self._rectangle(c)
+        (cx, cy), (w, h), angle = rect
+        if _turn_from_axes(angle) < BAR_TILT_DEG:
+            return False
         rect, circle = kernels.rectangle_and_circle_rms(c.xs, c.ys, cx, cy, w, h, angle, fit.cx, fit.cy, fit.r)
         return rect < circle
 
@@ -800,3 +799,10 @@ class _Frame:
 
     def ceiling_at(self, x: float, y: float) -> float:
         return self.coarse.ceiling_at(x, y)
+
+
+def _turn_from_axes(angle_deg: float) -> float:
+    """How far (degrees) a rectangle at ``angle_deg`` (``cv2.minAreaRect``'s) is turned
+    from the rows or the columns, whichever is nearer."""
+    turn = angle_deg % 90.0
+    return min(turn, 90.0 - turn)

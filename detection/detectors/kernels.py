@@ -623,6 +623,15 @@ def side_straightness(xs, ys, cx, cy, r):
 
 
 @njit(cache=True)
+def _side_distance(x, y, cx, cy, cos_t, sin_t, half_w, half_h):
+    """Distance of (x, y) to the nearer side line of a rectangle centred on (cx, cy),
+    its sides turned by the angle of ``cos_t``, ``sin_t``."""
+    dx, dy = x - cx, y - cy
+    u, v = abs(dx * cos_t + dy * sin_t), abs(dy * cos_t - dx * sin_t)
+    return min(abs(u - half_w), abs(v - half_h))
+
+
+@njit(cache=True)
 def share_on_rectangle(xs, ys, cx, cy, width, height, angle_deg, tol):
     """Share of the points within ``tol`` of the sides of a rectangle (centre, sides
     and rotation as ``cv2.minAreaRect`` gives them)."""
@@ -630,12 +639,9 @@ def share_on_rectangle(xs, ys, cx, cy, width, height, angle_deg, tol):
         return 0.0
     t = math.radians(angle_deg)
     c, s = math.cos(t), math.sin(t)
-    hw, hh = 0.5 * width, 0.5 * height
     near = 0
     for i in range(xs.size):
-        dx, dy = xs[i] - cx, ys[i] - cy
-        u, v = abs(dx * c + dy * s), abs(dy * c - dx * s)
-        if min(abs(u - hw), abs(v - hh)) <= tol:
+        if _side_distance(xs[i], ys[i], cx, cy, c, s, 0.5 * width, 0.5 * height) <= tol:
             near += 1
     return near / xs.size
 
@@ -648,12 +654,9 @@ def rectangle_and_circle_rms(xs, ys, cx, cy, width, height, angle_deg, ccx, ccy,
         return 0.0, 0.0
     t = math.radians(angle_deg)
     c, s = math.cos(t), math.sin(t)
-    hw, hh = 0.5 * width, 0.5 * height
     rect = circle = 0.0
     for i in range(xs.size):
-        dx, dy = xs[i] - cx, ys[i] - cy
-        u, v = abs(dx * c + dy * s), abs(dy * c - dx * s)
-        d = min(abs(u - hw), abs(v - hh))
+        d = _side_distance(xs[i], ys[i], cx, cy, c, s, 0.5 * width, 0.5 * height)
         rect += d * d
         e = math.hypot(xs[i] - ccx, ys[i] - ccy) - r
         circle += e * e
@@ -1008,11 +1011,11 @@ def label_runs(mask):
     included), the label image (int32) and the stats of ``cv2.connectedComponentsWithStats``
     (left, top, width, height, area; but for row 0, the background's, left at zeros).
 
-    Labels are numbered as OpenCV's block-based labelling meets the components (by
-    their first 2×2 block, row pair by row pair, as :func:`split_level` does), so
-    the results are OpenCV's exactly; for the coarse pass's masks, a few per cent
-    ones, it touches each pixel once in a tight scan where OpenCV's labelling and
-    stats pass cost several times more.
+    Labels are numbered as OpenCV's block-based labelling (BBDT / Spaghetti) meets
+    the components, by their first 2×2 block, row pair by row pair, so the results
+    are OpenCV's exactly; on sparse masks (the coarse pass's, a split's) it touches
+    each pixel once in a tight scan where OpenCV's labelling and stats pass cost
+    several times more.
     """
     h, w = mask.shape
     # Runs: row, first and last column, found by a scan for changes.

@@ -113,8 +113,14 @@ def emit_if_changed(change: str, params: Sequence[Any], testbed, event: Event) -
                 if cursor.fetchone() is None:
                     return None
             return emit_many(testbed, [event])[0]
-    row = TraceEvent(testbed=testbed, time=timezone.now(), kind=event.kind, message=event.message, level=event.level)
-    row.data = event.data or {}
+    row = TraceEvent(
+        testbed=testbed,
+        time=timezone.now(),
+        kind=event.kind,
+        message=event.message,
+        level=event.level,
+        data=event.data or {},
+    )
     data = TraceEvent._meta.get_field("data").get_db_prep_save(row.data, connection)
     with connection.cursor() as cursor:
         cursor.execute(
