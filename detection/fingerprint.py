@@ -95,6 +95,11 @@ SATURATED_SPREAD_ROWS = 4.0
 # reads it to a few tenths of a percent. Past BLOOM_FIT_MAX_PERIODS periods the
 # harmonic period is already good (more periods average the dips' errors out).
 BLOOM_FIT_MAX_PERIODS = 5.0
+# The model is fitted to the rows to this share of the radius, not only to the
+# clipped share the harmonics are: it draws the disk's edge itself, and the rows
+# near the rim hold a dip more at each end, which three or four periods in view need
+# (on ten hard sets, readings more than 1 % off went from 12 to 8 of 453 nodes).
+BLOOM_FIT_REACH = PROFILE_REACH
 # Its period is taken only when the model explains nearly all of the profile's
 # variance (a fit stuck in a wrong basin explains 0.1-0.4 of it, a good one 0.99+)
 BLOOM_FIT_MIN_R2 = 0.98
@@ -110,10 +115,11 @@ BLOOM_FIT_MAX_RESIDUAL_SHARE = 0.25
 # node of 1.9 periods read at twice its frequency fitted both (3 times the residual),
 # and the fit moved the wrong reading onto another node's frequency, which named it.
 BLOOM_FIT_MIN_HALF_RESIDUAL = 6.0
-# Its starts: phases (share of the period) × duties; each start gets a few steps and
-# the best of them is iterated on (12 starts: misses on the dev sets as few as 24).
+# Its starts: phases (share of the period) × duties × on levels; each start gets a
+# few steps and the best of them is iterated on (24 starts).
 BLOOM_FIT_PHASES = np.arange(6) / 6.0
 BLOOM_FIT_DUTIES = np.array([0.3, 0.7])
+BLOOM_FIT_LEVELS = np.array([3.0, 8.0])  # times full scale: from 3 alone, a node 6.4 times over stuck in a wrong basin
 BLOOM_FIT_FIRST_STEPS = 8
 BLOOM_FIT_STEPS = 30
 # A clipped profile three harmonics do not explain may still be a train of narrow
@@ -125,6 +131,10 @@ DIP_MIN_COUNT = 3
 DIP_SPACING_SPREAD = 0.1
 # and at most this share of the rows in dips (the rest clipped: a train of dips).
 DIP_MAX_SHARE = 0.3
+# A clipped profile shallower than MIN_DEPTH is still read when its dips form such a
+# train at least this deep: shallower, each dip is a row or so a few DN down, which
+# places it only to the row (a 3000 Hz sine 14 times over full scale: 2 % off).
+DIP_TRAIN_MIN_DEPTH = 0.5 * MIN_DEPTH
 
 
 @dataclass(frozen=True)
@@ -177,9 +187,13 @@ def read_stripes(
         return StripeReading(None, "no_row_time")
     prof = row_profile(gray, det.cx, det.cy, det.radius)
     first, _ = _profile_rows(det.cy, det.radius, PROFILE_REACH, gray.shape[0])
+    whole, whole_first = prof, first
     if prof.size and prof.max() >= SATURATED_DN:
         r0, r1 = _profile_rows(det.cy, det.radius, CLIPPED_PROFILE_REACH, gray.shape[0])
         prof = prof[r0 - first : r1 - first]
+        w0, w1 = _profile_rows(det.cy, det.radius, BLOOM_FIT_REACH, gray.shape[0])
+        whole = whole[w0 - first : w1 - first]  # the sensor model's rows
+        whole_first = w0
         first = r0
     n = prof.size
     if n < MIN_ROWS:
@@ -189,9 +203,13 @@ def read_stripes(
     # gradient, the diffuser's fall-off towards the rim) for the period search.
     lo, hi, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
     depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
-    # Washed out first: a flat profile has no period worth counting (or searching for).
+    # Washed out first: a flat profile has no period worth counting (or searching for);
+    # but a clipped one whose shallow dips are a train (a sine far over full scale,
+    # its troughs half filled by blooming) shows its stripes.
     if depth < MIN_DEPTH or hi - lo < 6.0:
-        return StripeReading(None, "washed_out", 0.0, depth)
+        dip_train = hi >= SATURATED_DN and depth >= DIP_TRAIN_MIN_DEPTH and _dip_period(prof, lo, hi) > 0.0
+        if not dip_train:
+            return StripeReading(None, "washed_out", 0.0, depth)
     # Two whole periods must be seen, not just fitted; checked before the period
     # search, which it spares most nodes too small for their stripes.
     if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
@@ -224,9 +242,9 @@ def read_stripes(
     period_rows = 1.0 / f
     if hi >= SATURATED_DN and periods < BLOOM_FIT_MAX_PERIODS and camera.exposure_us:
         exposure_rows = float(camera.exposure_us) / float(camera.row_time_us)
-        harmonic_residual = total - explained  # what the harmonic fit left (DN², y has no mean)
+        harmonic_residual = (total - explained) / n  # what the harmonic fit left a row (DN², y has no mean)
         period_rows = _bloomed_period(
-            prof, period_rows, exposure_rows, lo, hi, det.cy - first, det.radius, harmonic_residual
+            whole, period_rows, exposure_rows, lo, hi, det.cy - whole_first, det.radius, harmonic_residual
         )
         periods = n / period_rows
     whole = int(math.floor(periods)) * period_rows
@@ -304,13 +322,14 @@ def _bloomed_period(
 ) -> float:
     """The period of the bloom-aware model fitted to a clipped profile (``hi``: its
     clip level; ``centre``: the disk's centre in profile rows), or ``period`` (the
-    harmonic one, whose fit left ``harmonic_residual``, the sum of squares) when the
-    model does not explain the profile clearly better."""
+    harmonic one, whose fit left ``harmonic_residual``, its mean square a row) when
+    the model does not explain the profile clearly better (``prof``: its rows to
+    BLOOM_FIT_REACH)."""
     fitted, cost = _fit_bloomed(prof, exposure, hi, centre, radius, period, lo)
     total = float(np.sum((prof - prof.mean()) ** 2))
     if total <= 0 or 1.0 - cost / total < BLOOM_FIT_MIN_R2 or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
         return period
-    if cost > BLOOM_FIT_MAX_RESIDUAL_SHARE * harmonic_residual:
+    if cost / prof.size > BLOOM_FIT_MAX_RESIDUAL_SHARE * harmonic_residual:
         return period
     _, half_cost = _fit_bloomed(prof, exposure, hi, centre, radius, 2.0 * period, lo)
     if half_cost < BLOOM_FIT_MIN_HALF_RESIDUAL * cost:
@@ -338,6 +357,7 @@ def _fit_bloomed(
         lo,
         BLOOM_FIT_PHASES,
         BLOOM_FIT_DUTIES,
+        BLOOM_FIT_LEVELS,
         BLOOM_FIT_FIRST_STEPS,
         BLOOM_FIT_STEPS,
     )

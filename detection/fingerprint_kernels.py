@@ -326,7 +326,8 @@ def warm_up(basis: np.ndarray) -> None:
     refine_frequency(y, basis, 0.1, np.ones(5), False)
     duty_and_squareness(prof, 2, lo, hi)
     midline_crossings(prof, lo, hi, 0.15)
-    fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), np.ones(1), 1, 1)
+    one = np.ones(1)
+    fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1)
 
 
 # --- Bloom-aware fit of a clipped profile (detection.fingerprint._bloomed_period) ---
@@ -476,10 +477,13 @@ def _levenberg_marquardt(p, prof, exposure, full, centre, radius, lo, hi, scale,
 
 
 @njit(cache=True)
-def fit_bloomed(prof, exposure, full, centre, radius, period, floor, phases, duties, first_iterations, iterations):
+def fit_bloomed(
+    prof, exposure, full, centre, radius, period, floor, phases, duties, levels, first_iterations, iterations
+):
     """The bloom-aware model (:func:`bloom_model`) fitted to a clipped profile by least
-    squares, from a start at each phase (share of ``period``) and duty: every start
-    gets ``first_iterations`` steps, the best one continues for ``iterations``.
+    squares, from a start at each phase (share of ``period``), duty and on level
+    (times ``full``): every start gets ``first_iterations`` steps, the best one
+    continues for ``iterations``.
     Returns the parameters (period within ±10 % of ``period``) and the cost."""
     n = prof.size
     lead = PSF_HALO + BLOOM_HALO
@@ -497,10 +501,13 @@ def fit_bloomed(prof, exposure, full, centre, radius, period, floor, phases, dut
     p = np.empty(BLOOM_PARAMS)
     for phase in phases:
         for duty in duties:
-            p[:] = (period, phase * period, duty * period, 3.0 * full, floor, 0.2, 2.0, 0.1, 0.8)
-            cost = _levenberg_marquardt(p, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, work)
-            if cost < best_cost:
-                best_cost = cost
-                best[:] = p
+            for level in levels:
+                p[:] = (period, phase * period, duty * period, level * full, floor, 0.2, 2.0, 0.1, 0.8)
+                cost = _levenberg_marquardt(
+                    p, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, work
+                )
+                if cost < best_cost:
+                    best_cost = cost
+                    best[:] = p
     best_cost = _levenberg_marquardt(best, prof, exposure, full, centre, radius, lo, hi, scale, iterations, work)
     return best, best_cost

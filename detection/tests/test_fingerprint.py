@@ -183,6 +183,66 @@ def test_a_bloomed_clipped_node_of_few_periods_is_read_by_the_sensor_model(monke
     assert abs(plain.fingerprint.frequency_hz / 3300.0 - 1.0) > 0.01
 
 
+def test_the_sensor_model_starts_from_more_than_one_on_level(monkeypatch):
+    # The node above: from an on level of 3 times full scale alone, every start of the
+    # fit ends in a basin whose period reads it 1.4 % slow.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 3300.0, 0.6)
+    r, one_level = _with_and_without(
+        monkeypatch,
+        ("BLOOM_FIT_LEVELS", np.array([3.0])),
+        node,
+        exposure_us=20.0,
+        level=1600.0,
+        radius_m=0.05,
+        phase=0.1,
+    )
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3300.0, rel=0.005)
+    assert one_level.fingerprint is not None and abs(one_level.fingerprint.frequency_hz / 3300.0 - 1.0) > 0.01
+
+
+def test_the_sensor_model_is_fitted_to_the_rows_near_the_rim_too(monkeypatch):
+    # 3000 Hz, 20 µs rows (16.7 rows a period), 4.7 times over full scale: the clipped
+    # share of the profile holds 2.5 periods, and the model fitted to it alone reads
+    # the node 1.1 % fast; with the rows to PROFILE_REACH, a dip more, within 0.5 %.
+    # (On the test frames this is not always the better side: of 32 such nodes it
+    # mended one and put two others off; on ten hard sets it mended 6 and put 2 off.)
+    node = NodeLight("A", 0.0, 0.0, "pwm", 3000.0, 0.6)
+    r, clipped_rows = _with_and_without(
+        monkeypatch,
+        ("BLOOM_FIT_REACH", fingerprint.CLIPPED_PROFILE_REACH),
+        node,
+        exposure_us=70.0,
+        level=1200.0,
+        radius_m=0.05,
+        phase=0.1,
+    )
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3000.0, rel=0.005)
+    assert clipped_rows.fingerprint is not None and abs(clipped_rows.fingerprint.frequency_hz / 3000.0 - 1.0) > 0.01
+
+
+def test_a_clipped_sine_whose_shallow_dips_form_a_train_is_not_washed_out(monkeypatch):
+    # 3500 Hz, 20 µs rows (14.3 rows a period), a sine 12 times over full scale and a
+    # 40 µs exposure: blooming fills its troughs to within 0.09 of the clip, under
+    # MIN_DEPTH, but its dips are a train, evenly spaced.
+    node = NodeLight("A", 0.0, 0.0, "sin", 3500.0, 0.5)
+    r, plain = _with_and_without(
+        monkeypatch, ("DIP_TRAIN_MIN_DEPTH", math.inf), node, exposure_us=40.0, level=3000.0, radius_m=0.06
+    )
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3500.0, rel=0.005)
+    assert plain.fingerprint is None and plain.reason == "washed_out"
+
+
+def test_a_train_of_dips_a_row_wide_and_a_few_dn_deep_stays_washed_out(monkeypatch):
+    # 3000 Hz, a sine 14 times over full scale, 60 µs: one row a period dips 11-19 DN,
+    # which places the dips only to the row; read anyway, it would be 2 % off.
+    node = NodeLight("A", 0.0, 0.0, "sin", 3000.0, 0.5)
+    r, guessed = _with_and_without(
+        monkeypatch, ("DIP_TRAIN_MIN_DEPTH", 0.0), node, exposure_us=60.0, level=3500.0, radius_m=0.06
+    )
+    assert r.fingerprint is None and r.reason == "washed_out"
+    assert guessed.fingerprint is not None and abs(guessed.fingerprint.frequency_hz / 3000.0 - 1.0) > 0.01
+
+
 # A clipped profile recorded on hard seed 760934 (frame 183): a node of 1.9 periods
 # (2917 Hz, 80 % duty, 26.9 µs rows: 12.75 rows a period) read at twice its
 # frequency. The model fits both that period and twice it; moved by the fit, the
@@ -195,7 +255,7 @@ TWICE_READ = [
 
 def test_the_sensor_model_leaves_a_period_it_cannot_tell_from_twice_it(monkeypatch):
     prof = np.array(TWICE_READ)
-    args = (prof, 6.4623, 2.6068, 72.375, 247.429, 9.4516, 12.880, 15866.0)
+    args = (prof, 6.4623, 2.6068, 72.375, 247.429, 9.4516, 12.880, 15866.0 / prof.size)
     assert fingerprint._bloomed_period(*args) == 6.4623
     monkeypatch.setattr(fingerprint, "BLOOM_FIT_MIN_HALF_RESIDUAL", 0.0)
     assert abs(fingerprint._bloomed_period(*args) / 6.4623 - 1.0) > 0.005
@@ -211,7 +271,7 @@ JUST_CLIPPED_SINE = [
 
 def test_the_sensor_model_must_explain_the_profile_clearly_better_than_the_harmonics(monkeypatch):
     prof = np.array(JUST_CLIPPED_SINE)
-    args = (prof, 5.2158, 2.4638, 99.5, 253.091, 5.7349, 8.0496, 289.77)
+    args = (prof, 5.2158, 2.4638, 99.5, 253.091, 5.7349, 8.0496, 289.77 / prof.size)
     assert fingerprint._bloomed_period(*args) == 5.2158
     monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_RESIDUAL_SHARE", math.inf)
     assert abs(fingerprint._bloomed_period(*args) / 5.2111 - 1.0) > 0.01

@@ -591,9 +591,9 @@ def test_the_bloom_fit_recovers_the_period_of_its_own_model(p):
     work = (np.empty(n + 2 * lead), np.empty(n + 2 * fk.BLOOM_HALO))
     taps = (np.full(2 * fk.PSF_HALO + 2, -1.0), np.full(2 * fk.BLOOM_HALO + 2, -1.0))
     fk.bloom_model(p, n, 1.5, 250.0, n / 2, n / 1.6, prof, *work, *taps)
-    phases, duties = np.arange(6) / 6.0, np.array([0.3, 0.7])
+    phases, duties, levels = np.arange(6) / 6.0, np.array([0.3, 0.7]), np.array([3.0])
     fitted, cost = fk.fit_bloomed(
-        prof, 1.5, 250.0, n / 2, n / 1.6, 1.03 * p[0], float(prof.min()), phases, duties, 8, 60
+        prof, 1.5, 250.0, n / 2, n / 1.6, 1.03 * p[0], float(prof.min()), phases, duties, levels, 8, 60
     )
     assert fitted[0] == pytest.approx(p[0], rel=2e-3)
     assert cost < (1.0 - BLOOM_FIT_MIN_R2) * np.sum((prof - prof.mean()) ** 2)  # it would be taken
