@@ -49,6 +49,7 @@ from detection.fingerprint_kernels import (
     duty_and_squareness,
     explained_variance,
     fit_bloomed,
+    fit_pulse_train,
     harmonic_peak,
     levels_and_detrended,
     midline_crossings,
@@ -122,6 +123,15 @@ BLOOM_FIT_DUTIES = np.array([0.3, 0.7])
 BLOOM_FIT_LEVELS = np.array([3.0, 8.0])  # times full scale: from 3 alone, a node 6.4 times over stuck in a wrong basin
 BLOOM_FIT_FIRST_STEPS = 8
 BLOOM_FIT_STEPS = 30
+# Below full scale, with few periods in view, three harmonics do not draw a pulse
+# train's corners either, and read its period up to 1 % off; the exposure-window mean
+# of a pulse train times a quadratic envelope (the optics blur the disk, not the
+# stripes) draws it (on 13 hard sets: of 158 resolvable such nodes 156 within 1 %
+# by the harmonics, 158 with the model, of all 448 such nodes 410 and 419).
+PULSE_FIT_MAX_PERIODS = 6.0
+# Its period is taken when it leaves at most this share of the harmonic fit's
+# residual (a sine's fit leaves tens of times it) and stays within BLOOM_FIT_MAX_SHIFT.
+PULSE_FIT_MAX_RESIDUAL_SHARE = 0.8
 # A clipped profile three harmonics do not explain may still be a train of narrow
 # dips (:func:`_dip_period`): rows below the clip by this share of the range are a
 # dip's (its centroid weighted by the depth), one of them below the range's middle;
@@ -247,6 +257,10 @@ def read_stripes(
             whole, period_rows, exposure_rows, lo, hi, det.cy - whole_first, det.radius, harmonic_residual
         )
         periods = n / period_rows
+    elif hi < SATURATED_DN and periods < PULSE_FIT_MAX_PERIODS and camera.exposure_us:
+        exposure_rows = float(camera.exposure_us) / float(camera.row_time_us)
+        period_rows = _pulse_train_period(prof, period_rows, exposure_rows, total - explained)
+        periods = n / period_rows
     whole = int(math.floor(periods)) * period_rows
     duty, squareness = duty_and_squareness(prof, max(2, int(round(whole))), lo, hi)
     # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
@@ -333,6 +347,18 @@ def _bloomed_period(
         return period
     _, half_cost = _fit_bloomed(prof, exposure, hi, centre, radius, 2.0 * period, lo)
     if half_cost < BLOOM_FIT_MIN_HALF_RESIDUAL * cost:
+        return period
+    return float(fitted[0])
+
+
+def _pulse_train_period(prof: np.ndarray, period: float, exposure: float, harmonic_residual: float) -> float:
+    """The period of the pulse-train model fitted to a profile below full scale, or
+    ``period`` (the harmonic one, whose fit left ``harmonic_residual``, the sum of
+    squares) when the model does not explain the profile better."""
+    fitted, cost = fit_pulse_train(
+        prof, exposure, period, BLOOM_FIT_PHASES, BLOOM_FIT_DUTIES, BLOOM_FIT_FIRST_STEPS, BLOOM_FIT_STEPS
+    )
+    if cost > PULSE_FIT_MAX_RESIDUAL_SHARE * harmonic_residual or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
         return period
     return float(fitted[0])
 

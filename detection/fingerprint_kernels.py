@@ -328,6 +328,7 @@ def warm_up(basis: np.ndarray) -> None:
     midline_crossings(prof, lo, hi, 0.15)
     one = np.ones(1)
     fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1)
+    fit_pulse_train(prof, 1.0, 4.0, np.zeros(1), one, 1, 1)
 
 
 # --- Bloom-aware fit of a clipped profile (detection.fingerprint._bloomed_period) ---
@@ -400,9 +401,33 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
         out[i] = min(full, blurred[i + BLOOM_HALO] + share * spill)
 
 
+# --- Pulse-train fit of a short profile below full scale (detection.fingerprint._pulse_train_period) ---
+# Parameters: period, phase, on time (rows), then the envelope's quadratic (its level
+# at the profile's middle, slope and curvature over the half length) and the floor (DN).
+PULSE_PARAMS = 7
+
+
+@njit(cache=True)
+def pulse_train_model(p, n, exposure, out):
+    """The profile (``n`` rows, into ``out``) a PWM light leaves below full scale: each
+    row's exposure-window mean of the pulse train, times a quadratic envelope (the
+    diffuser's fall-off, a halo), over a floor. The optics blur the disk, not the
+    stripes: the rows take their light one after another at the sensor."""
+    period, phase, on, level, slope, curve, floor = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    half = 0.5 * n
+    for y in range(n):
+        mean = (_on_time(y + exposure, period, phase, on) - _on_time(y, period, phase, on)) / exposure
+        t = (y - half) / half
+        out[y] = floor + (level + slope * t + curve * t * t) * mean
+
+
 @njit(cache=True)
 def _residuals(p, prof, exposure, full, centre, radius, out, work):
-    bloom_model(p, prof.size, exposure, full, centre, radius, out, work[0], work[1], work[2], work[3])
+    # The parameters' count tells the model: the pulse train's 7, or the bloomed one's 9.
+    if p.size == PULSE_PARAMS:
+        pulse_train_model(p, prof.size, exposure, out)
+    else:
+        bloom_model(p, prof.size, exposure, full, centre, radius, out, work[0], work[1], work[2], work[3])
     cost = 0.0
     for i in range(prof.size):
         out[i] -= prof[i]
@@ -510,4 +535,29 @@ def fit_bloomed(
                     best_cost = cost
                     best[:] = p
     best_cost = _levenberg_marquardt(best, prof, exposure, full, centre, radius, lo, hi, scale, iterations, work)
+    return best, best_cost
+
+
+@njit(cache=True)
+def fit_pulse_train(prof, exposure, period, phases, duties, first_iterations, iterations):
+    """The pulse-train model (:func:`pulse_train_model`) fitted to a profile by least
+    squares, from a start at each phase (share of ``period``) and duty, as
+    :func:`fit_bloomed` does. Returns the parameters (period within ±10 % of
+    ``period``) and the cost."""
+    span = max(prof.max() - prof.min(), 1.0)
+    work = (np.empty(1), np.empty(1), np.empty(1), np.empty(1))  # the bloom model's, unused
+    lo = np.array([0.9 * period, -2.0 * period, 0.02 * period, 0.0, -10.0 * span, -10.0 * span, -50.0])
+    hi = np.array([1.1 * period, 3.0 * period, 0.98 * period, 10.0 * span, 10.0 * span, 10.0 * span, 255.0])
+    scale = np.array([period, period, period, span, span, span, span])
+    best = np.empty(PULSE_PARAMS)
+    best_cost = np.inf
+    p = np.empty(PULSE_PARAMS)
+    for phase in phases:
+        for duty in duties:
+            p[:] = (period, phase * period, duty * period, span, 0.0, 0.0, prof.min())
+            cost = _levenberg_marquardt(p, prof, exposure, 0.0, 0.0, 0.0, lo, hi, scale, first_iterations, work)
+            if cost < best_cost:
+                best_cost = cost
+                best[:] = p
+    best_cost = _levenberg_marquardt(best, prof, exposure, 0.0, 0.0, 0.0, lo, hi, scale, iterations, work)
     return best, best_cost

@@ -243,6 +243,34 @@ def test_a_train_of_dips_a_row_wide_and_a_few_dn_deep_stays_washed_out(monkeypat
     assert guessed.fingerprint is not None and abs(guessed.fingerprint.frequency_hz / 3000.0 - 1.0) > 0.01
 
 
+def test_a_short_pwm_profile_below_full_scale_is_read_by_the_pulse_train_model(monkeypatch):
+    # 6000 Hz, 20 µs rows (8.3 rows a period), 60 % duty on a node 13 px in radius:
+    # 2.8 periods in view. Three harmonics read it 1.6 % slow; the model within 0.5 %.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 6000.0, 0.6)
+    r, plain = _with_and_without(
+        monkeypatch, ("PULSE_FIT_MAX_PERIODS", 0.0), node, exposure_us=30.0, level=200.0, radius_m=0.025, phase=0.1
+    )
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(6000.0, rel=0.005)
+    assert plain.fingerprint is not None and abs(plain.fingerprint.frequency_hz / 6000.0 - 1.0) > 0.01
+
+
+def test_the_pulse_train_model_leaves_a_sine_to_the_harmonics(monkeypatch):
+    # A sine of 3.4 periods is no pulse train: the model's fit leaves more than the
+    # harmonics' and is not taken; taken anyway, it would read the sine 0.5 % fast.
+    node = NodeLight("A", 0.0, 0.0, "sin", 6000.0, 0.5)
+    r, forced = _with_and_without(
+        monkeypatch,
+        ("PULSE_FIT_MAX_RESIDUAL_SHARE", math.inf),
+        node,
+        exposure_us=30.0,
+        level=200.0,
+        radius_m=0.03,
+        phase=0.6,
+    )
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(6000.0, rel=0.002)
+    assert forced.fingerprint is not None and forced.fingerprint.frequency_hz != r.fingerprint.frequency_hz
+
+
 # A clipped profile recorded on hard seed 760934 (frame 183): a node of 1.9 periods
 # (2917 Hz, 80 % duty, 26.9 µs rows: 12.75 rows a period) read at twice its
 # frequency. The model fits both that period and twice it; moved by the fit, the

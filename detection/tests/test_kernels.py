@@ -597,3 +597,21 @@ def test_the_bloom_fit_recovers_the_period_of_its_own_model(p):
     )
     assert fitted[0] == pytest.approx(p[0], rel=2e-3)
     assert cost < (1.0 - BLOOM_FIT_MIN_R2) * np.sum((prof - prof.mean()) ** 2)  # it would be taken
+
+
+@pytest.mark.parametrize(
+    "p",
+    [
+        [8.3, 1.0, 5.0, 150.0, -10.0, -30.0, 20.0],  # 60 % duty, a sloped, curved envelope
+        [6.0, 4.0, 1.2, 200.0, 5.0, -60.0, 10.0],  # 20 % duty
+    ],
+)
+def test_the_pulse_train_fit_recovers_the_period_of_its_own_model(p):
+    # A noiseless model profile of 3 periods, the fit started 3 % off the period.
+    p = np.array(p)
+    n = int(3.0 * p[0])
+    prof = np.empty(n)
+    fk.pulse_train_model(p, n, 1.5, prof)
+    fitted, cost = fk.fit_pulse_train(prof, 1.5, 1.03 * p[0], np.arange(6) / 6.0, np.array([0.3, 0.7]), 8, 60)
+    assert fitted[0] == pytest.approx(p[0], rel=2e-3)
+    assert cost < 1e-3 * np.sum((prof - prof.mean()) ** 2)
