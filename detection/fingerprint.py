@@ -17,7 +17,9 @@ profile*, then:
   A clipped profile of few periods is then fitted with a model of the sensor
   (pulse train, exposure window, optics' blur, blooming along the column, clip)
   whose period replaces the harmonic one where it explains the profile clearly
-  better (``_bloomed_period``);
+  better (``_bloomed_period``; fitted to the rows out to PROFILE_REACH, a dip more
+  at each end); a short profile below full scale, with a pulse train's
+  exposure-window mean times a quadratic envelope (``_pulse_train_period``);
 - **duty cycle**: the share of rows above the middle of the profile's range,
   counted over whole periods. Exact for an exposure-blurred PWM while the node is
   not saturated; saturation clips the top and biases it upwards by at most the
@@ -31,7 +33,8 @@ profile*, then:
   cannot show enough: fewer than ``MIN_PERIODS`` periods across the node, or
   fewer than ``MIN_CROSSINGS`` crossings of the profile's middle (two whole
   periods seen, not just fitted) (``too_few_periods``), stripes washed out by a long exposure or saturation
-  (``washed_out``), or no periodic pattern at all (``not_periodic``).
+  (``washed_out``: but a clipped profile whose shallow dips form an even train is
+  read by them), or no periodic pattern at all (``not_periodic``).
 """
 
 from __future__ import annotations
