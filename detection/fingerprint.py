@@ -200,13 +200,12 @@ def read_stripes(
         return StripeReading(None, "no_row_time")
     prof = row_profile(gray, det.cx, det.cy, det.radius)
     first, _ = _profile_rows(det.cy, det.radius, PROFILE_REACH, gray.shape[0])
-    whole, whole_first = prof, first
+    model_prof, model_first = prof, first  # the sensor model's rows (below)
     if prof.size and prof.max() >= SATURATED_DN:
         r0, r1 = _profile_rows(det.cy, det.radius, CLIPPED_PROFILE_REACH, gray.shape[0])
         prof = prof[r0 - first : r1 - first]
         w0, w1 = _profile_rows(det.cy, det.radius, BLOOM_FIT_REACH, gray.shape[0])
-        whole = whole[w0 - first : w1 - first]  # the sensor model's rows
-        whole_first = w0
+        model_prof, model_first = model_prof[w0 - first : w1 - first], w0
         first = r0
     n = prof.size
     if n < MIN_ROWS:
@@ -257,7 +256,7 @@ def read_stripes(
         exposure_rows = float(camera.exposure_us) / float(camera.row_time_us)
         harmonic_residual = (total - explained) / n  # what the harmonic fit left a row (DN², y has no mean)
         period_rows = _bloomed_period(
-            whole, period_rows, exposure_rows, lo, hi, det.cy - whole_first, det.radius, harmonic_residual
+            model_prof, period_rows, exposure_rows, lo, hi, det.cy - model_first, det.radius, harmonic_residual
         )
         periods = n / period_rows
     elif hi < SATURATED_DN and periods < PULSE_FIT_MAX_PERIODS and camera.exposure_us:
