@@ -135,10 +135,11 @@ PULSE_FIT_MAX_PERIODS = 6.0
 # Its period is taken when it leaves at most this share of the harmonic fit's
 # residual (a sine's fit leaves tens of times it) and stays within BLOOM_FIT_MAX_SHIFT.
 PULSE_FIT_MAX_RESIDUAL_SHARE = 0.8
-# Its starts (as the bloom fit's): fewer than the bloom fit needs. On those 448 nodes
-# 3 phases × 2 duties read as many within 1 % as 6 × 2 did, in 0.15 ms a node, not 0.34.
-PULSE_FIT_PHASES = np.arange(3) / 3.0
-PULSE_FIT_DUTIES = np.array([0.3, 0.7])
+# Its starts (as the bloom fit's): far fewer than the bloom fit needs. On those 448
+# nodes 2 phases × 1 duty read as many within 1 % as 6 × 2 did, in 0.06 ms a node, not
+# 0.34 (it runs on one hard frame in 12, so its cost moves the median frame's).
+PULSE_FIT_PHASES = np.array([0.0, 0.5])
+PULSE_FIT_DUTIES = np.array([0.5])
 # A clipped profile three harmonics do not explain may still be a train of narrow
 # dips (:func:`_dip_period`): rows below the clip by this share of the range are a
 # dip's (its centroid weighted by the depth), one of them below the range's middle;
