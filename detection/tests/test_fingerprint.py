@@ -156,6 +156,15 @@ def _with_and_without(monkeypatch, setting: tuple[str, float], node: NodeLight, 
     return read, reading(node, **frame)
 
 
+def _read_within_and_off_without(monkeypatch, setting: tuple[str, object], node: NodeLight, rel: float, **frame):
+    """The node is read within ``rel`` of its frequency as the module stands, and more
+    than 1 % off with ``setting`` (one of its constants changed)."""
+    r, changed = _with_and_without(monkeypatch, setting, node, **frame)
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(node.frequency_hz, rel=rel), r
+    assert changed.fingerprint is not None, changed
+    assert abs(changed.fingerprint.frequency_hz / node.frequency_hz - 1.0) > 0.01, changed
+
+
 def test_a_clipped_node_of_a_3_5_row_period_on_a_short_profile_is_not_read_at_half_its_frequency(monkeypatch):
     # 14 205 Hz with 20 µs rows: 3.5 rows a period on a 17 px node five times over full
     # scale, whose clipped profile keeps 27 rows. Without the folded harmonics the fit
@@ -169,35 +178,24 @@ def test_a_clipped_node_of_a_3_5_row_period_on_a_short_profile_is_not_read_at_ha
     assert plain.fingerprint is not None and plain.fingerprint.frequency_hz == pytest.approx(0.5 * 14205.0, rel=0.02)
 
 
-def test_a_bloomed_clipped_node_of_few_periods_is_read_by_the_sensor_model(monkeypatch):
+@pytest.mark.parametrize(
+    "setting",
+    [
+        # Three harmonics alone read it 1.4 % slow.
+        pytest.param(("BLOOM_FIT_MAX_PERIODS", 0.0), id="without the sensor model"),
+        # From an on level of 3 times full scale alone, every start of the fit ends in
+        # a basin whose period reads it 1.4 % slow.
+        pytest.param(("BLOOM_FIT_LEVELS", np.array([3.0])), id="from one on level"),
+    ],
+)
+def test_a_bloomed_clipped_node_of_few_periods_is_read_by_the_sensor_model(monkeypatch, setting):
     # 3300 Hz with 20 µs rows (15 rows a period) on a node 6.4 times over full scale:
-    # its clipped profile keeps 2.8 periods, whose dips the blooming fills. Three
-    # harmonics read it 1.4 % slow; the bloom-aware model within 0.5 %.
+    # its clipped profile keeps 2.8 periods, whose dips the blooming fills. The
+    # bloom-aware model reads it within 0.5 %.
     node = NodeLight("A", 0.0, 0.0, "pwm", 3300.0, 0.6)
-    r, plain = _with_and_without(
-        monkeypatch, ("BLOOM_FIT_MAX_PERIODS", 0.0), node, exposure_us=20.0, level=1600.0, radius_m=0.05, phase=0.1
+    _read_within_and_off_without(
+        monkeypatch, setting, node, 0.005, exposure_us=20.0, level=1600.0, radius_m=0.05, phase=0.1
     )
-    assert r.fingerprint is not None, r
-    assert r.fingerprint.frequency_hz == pytest.approx(3300.0, rel=0.005)
-    assert plain.fingerprint is not None
-    assert abs(plain.fingerprint.frequency_hz / 3300.0 - 1.0) > 0.01
-
-
-def test_the_sensor_model_starts_from_more_than_one_on_level(monkeypatch):
-    # The node above: from an on level of 3 times full scale alone, every start of the
-    # fit ends in a basin whose period reads it 1.4 % slow.
-    node = NodeLight("A", 0.0, 0.0, "pwm", 3300.0, 0.6)
-    r, one_level = _with_and_without(
-        monkeypatch,
-        ("BLOOM_FIT_LEVELS", np.array([3.0])),
-        node,
-        exposure_us=20.0,
-        level=1600.0,
-        radius_m=0.05,
-        phase=0.1,
-    )
-    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3300.0, rel=0.005)
-    assert one_level.fingerprint is not None and abs(one_level.fingerprint.frequency_hz / 3300.0 - 1.0) > 0.01
 
 
 def test_the_sensor_model_is_fitted_to_the_rows_near_the_rim_too(monkeypatch):
@@ -207,17 +205,16 @@ def test_the_sensor_model_is_fitted_to_the_rows_near_the_rim_too(monkeypatch):
     # (On the test frames this is not always the better side: of 32 such nodes it
     # mended one and put two others off; on ten hard sets it mended 6 and put 2 off.)
     node = NodeLight("A", 0.0, 0.0, "pwm", 3000.0, 0.6)
-    r, clipped_rows = _with_and_without(
+    _read_within_and_off_without(
         monkeypatch,
         ("BLOOM_FIT_REACH", fingerprint.CLIPPED_PROFILE_REACH),
         node,
+        0.005,
         exposure_us=70.0,
         level=1200.0,
         radius_m=0.05,
         phase=0.1,
     )
-    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3000.0, rel=0.005)
-    assert clipped_rows.fingerprint is not None and abs(clipped_rows.fingerprint.frequency_hz / 3000.0 - 1.0) > 0.01
 
 
 def test_a_clipped_sine_whose_shallow_dips_form_a_train_is_not_washed_out(monkeypatch):
@@ -247,11 +244,16 @@ def test_a_short_pwm_profile_below_full_scale_is_read_by_the_pulse_train_model(m
     # 6000 Hz, 20 µs rows (8.3 rows a period), 60 % duty on a node 13 px in radius:
     # 2.8 periods in view. Three harmonics read it 1.6 % slow; the model within 0.5 %.
     node = NodeLight("A", 0.0, 0.0, "pwm", 6000.0, 0.6)
-    r, plain = _with_and_without(
-        monkeypatch, ("PULSE_FIT_MAX_PERIODS", 0.0), node, exposure_us=30.0, level=200.0, radius_m=0.025, phase=0.1
+    _read_within_and_off_without(
+        monkeypatch,
+        ("PULSE_FIT_MAX_PERIODS", 0.0),
+        node,
+        0.005,
+        exposure_us=30.0,
+        level=200.0,
+        radius_m=0.025,
+        phase=0.1,
     )
-    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(6000.0, rel=0.005)
-    assert plain.fingerprint is not None and abs(plain.fingerprint.frequency_hz / 6000.0 - 1.0) > 0.01
 
 
 def test_the_pulse_train_model_leaves_a_sine_to_the_harmonics(monkeypatch):
