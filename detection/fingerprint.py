@@ -220,12 +220,15 @@ def read_stripes(
     # gradient, the diffuser's fall-off towards the rim) for the period search.
     lo, hi, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
     depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
+    clipped = hi >= SATURATED_DN
+    dip_period = None  # a clipped profile's dip spacing (_dip_period), once asked for
     # Washed out first: a flat profile has no period worth counting (or searching for);
     # but a clipped one whose shallow dips are a train (a sine far over full scale,
     # its troughs half filled by blooming) shows its stripes.
     if depth < MIN_DEPTH or hi - lo < 6.0:
-        dip_train = hi >= SATURATED_DN and depth >= DIP_TRAIN_MIN_DEPTH and _dip_period(prof, lo, hi) > 0.0
-        if not dip_train:
+        if clipped and depth >= DIP_TRAIN_MIN_DEPTH:
+            dip_period = _dip_period(prof, lo, hi)
+        if not dip_period:
             return StripeReading(None, "washed_out", 0.0, depth)
     # Two whole periods must be seen, not just fitted; checked before the period
     # search, which it spares most nodes too small for their stripes.
@@ -245,8 +248,9 @@ def read_stripes(
     r2 = float(explained / total) if total > 0 else 0.0  # y has no mean left
     if periods < MIN_PERIODS:
         return StripeReading(None, "too_few_periods", periods, depth, r2)
-    if r2 < (MIN_R2_CLIPPED if hi >= SATURATED_DN else MIN_R2):
-        dip_period = _dip_period(prof, lo, hi) if hi >= SATURATED_DN else 0.0
+    if r2 < (MIN_R2_CLIPPED if clipped else MIN_R2):
+        if dip_period is None:
+            dip_period = _dip_period(prof, lo, hi) if clipped else 0.0
         if dip_period <= 0.0:
             return StripeReading(None, "not_periodic", periods, depth, r2)
         f = 1.0 / dip_period
@@ -257,16 +261,17 @@ def read_stripes(
     if periods < 2 * MIN_PERIODS + 2 and explained_at_half / total > r2 + SUBHARMONIC_GAIN:
         return StripeReading(None, "too_few_periods", 0.5 * periods, depth, r2)
     period_rows = 1.0 / f
-    if hi >= SATURATED_DN and periods < BLOOM_FIT_MAX_PERIODS and camera.exposure_us:
-        exposure_rows = float(camera.exposure_us) / float(camera.row_time_us)
-        harmonic_residual = (total - explained) / n  # what the harmonic fit left a row (DN², y has no mean)
+    # Few periods in view: a model of the profile reads the period where it explains
+    # the profile better than the harmonics (whose fit left this a row; y has no mean).
+    exposure_rows = float(camera.exposure_us or 0.0) / float(camera.row_time_us)
+    harmonic_residual = (total - explained) / n
+    if clipped and periods < BLOOM_FIT_MAX_PERIODS and exposure_rows:
         period_rows = _bloomed_period(
             model_prof, period_rows, exposure_rows, lo, hi, det.cy - model_first, det.radius, harmonic_residual
         )
         periods = n / period_rows
-    elif hi < SATURATED_DN and periods < PULSE_FIT_MAX_PERIODS and camera.exposure_us:
-        exposure_rows = float(camera.exposure_us) / float(camera.row_time_us)
-        period_rows = _pulse_train_period(prof, period_rows, exposure_rows, total - explained)
+    elif not clipped and periods < PULSE_FIT_MAX_PERIODS and exposure_rows:
+        period_rows = _pulse_train_period(prof, period_rows, exposure_rows, harmonic_residual)
         periods = n / period_rows
     whole = int(math.floor(periods)) * period_rows
     duty, squareness = duty_and_squareness(prof, max(2, int(round(whole))), lo, hi)
@@ -276,11 +281,11 @@ def read_stripes(
     duty_range = None
     if modulation == "sin":
         duty = 0.5
-    elif camera.exposure_us:
-        e = float(camera.exposure_us) / (period_rows * float(camera.row_time_us))
-        spread = SATURATED_SPREAD_ROWS / period_rows if hi >= SATURATED_DN else 0.0
-        duty_range = _duty_range(duty, e, saturated=hi >= SATURATED_DN, spread=spread)
-        if hi < SATURATED_DN:  # a clipped top hides the on level the dip's depth is read against
+    elif exposure_rows:
+        e = exposure_rows / period_rows
+        spread = SATURATED_SPREAD_ROWS / period_rows if clipped else 0.0
+        duty_range = _duty_range(duty, e, saturated=clipped, spread=spread)
+        if not clipped:  # a clipped top hides the on level the dip's depth is read against
             duty = _unblur_duty(duty, e, lo, hi, bg)
     frequency = 1e6 / (period_rows * float(camera.row_time_us))
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
@@ -360,12 +365,13 @@ def _bloomed_period(
 
 def _pulse_train_period(prof: np.ndarray, period: float, exposure: float, harmonic_residual: float) -> float:
     """The period of the pulse-train model fitted to a profile below full scale, or
-    ``period`` (the harmonic one, whose fit left ``harmonic_residual``, the sum of
-    squares) when the model does not explain the profile better."""
+    ``period`` (the harmonic one, whose fit left ``harmonic_residual``, its mean
+    square a row) when the model does not explain the profile better."""
     fitted, cost = fit_pulse_train(
         prof, exposure, period, PULSE_FIT_PHASES, PULSE_FIT_DUTIES, BLOOM_FIT_FIRST_STEPS, BLOOM_FIT_STEPS
     )
-    if cost > PULSE_FIT_MAX_RESIDUAL_SHARE * harmonic_residual or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
+    too_much_left = cost / prof.size > PULSE_FIT_MAX_RESIDUAL_SHARE * harmonic_residual
+    if too_much_left or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
         return period
     return float(fitted[0])
 

@@ -7,9 +7,10 @@ Each kernel here is one stage of the reading as one call: the row profile, its
 levels and quadratic detrend, the harmonic-weighted periodogram peak (the FFT
 itself stays in NumPy), the least-squares 3-harmonic refinement (every grid
 frequency's 9×9 normal equations solved in place), the duty / squareness
-counts and the bloom-aware fit of a clipped profile (a sensor model and its
-Levenberg-Marquardt least squares). The maths and thresholds are those of the NumPy code they replace (kept
-as references in ``detection/tests/numpy_reference.py`` and compared in
+counts, and the model fits of a short profile (a clipped one's sensor model, an
+unclipped one's pulse train) by Levenberg-Marquardt least squares. The maths and
+thresholds are those of the NumPy code they replace (kept as references in
+``detection/tests/numpy_reference.py`` and compared in
 ``detection/tests/test_kernels.py``). ``cache=True`` keeps the compiled code on
 disk, so only the first run compiles.
 """
@@ -349,6 +350,12 @@ def _on_time(x, period, phase, on):
 
 
 @njit(cache=True)
+def _window_mean(y, exposure, period, phase, on):
+    """Row ``y``'s mean of the pulse train over its exposure window (``exposure`` rows)."""
+    return (_on_time(y + exposure, period, phase, on) - _on_time(y, period, phase, on)) / exposure
+
+
+@njit(cache=True)
 def _gauss_taps(sigma, halo, taps):
     """Normalised Gaussian weights of ``sigma`` rows over ±3.2 σ (at most ±halo) into
     ``taps`` (2·halo + 2 values: the weights, then the σ they are for, so that the
@@ -386,9 +393,8 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
         if abs(y - centre) > radius:
             source[y + lead] = floor
             continue
-        mean = (_on_time(y + exposure, period, phase, on) - _on_time(y, period, phase, on)) / exposure
         u = (y - centre) / radius
-        source[y + lead] = floor + level * (1.0 - falloff * u * u) * mean
+        source[y + lead] = floor + level * (1.0 - falloff * u * u) * _window_mean(y, exposure, period, phase, on)
     for y in range(-bloom_half, n + bloom_half):  # blurred row y + BLOOM_HALO is profile row y
         s = 0.0
         for k in range(-psf_half, psf_half + 1):
@@ -399,6 +405,18 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
         for k in range(-bloom_half, bloom_half + 1):
             spill += bloom_taps[k + bloom_half] * max(blurred[i + BLOOM_HALO + k] - full, 0.0)
         out[i] = min(full, blurred[i + BLOOM_HALO] + share * spill)
+
+
+@njit(cache=True)
+def bloom_work(n):
+    """:func:`bloom_model`'s work arrays for a profile of ``n`` rows: the source and
+    blurred rows, then the two blurs' taps (their σ slot -1: none computed yet)."""
+    return (
+        np.empty(n + 2 * (PSF_HALO + BLOOM_HALO)),
+        np.empty(n + 2 * BLOOM_HALO),
+        np.full(2 * PSF_HALO + 2, -1.0),
+        np.full(2 * BLOOM_HALO + 2, -1.0),
+    )
 
 
 # --- Pulse-train fit of a short profile below full scale (detection.fingerprint._pulse_train_period) ---
@@ -416,9 +434,8 @@ def pulse_train_model(p, n, exposure, out):
     period, phase, on, level, slope, curve, floor = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     half = 0.5 * n
     for y in range(n):
-        mean = (_on_time(y + exposure, period, phase, on) - _on_time(y, period, phase, on)) / exposure
         t = (y - half) / half
-        out[y] = floor + (level + slope * t + curve * t * t) * mean
+        out[y] = floor + (level + slope * t + curve * t * t) * _window_mean(y, exposure, period, phase, on)
 
 
 @njit(cache=True)
@@ -502,6 +519,23 @@ def _levenberg_marquardt(p, prof, exposure, full, centre, radius, lo, hi, scale,
 
 
 @njit(cache=True)
+def _fit_from_starts(starts, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, iterations, work):
+    """Every start (a row of ``starts``) gets ``first_iterations`` steps, the best one
+    (the first of equals) continues for ``iterations``; returns it and its cost."""
+    best = np.empty(starts.shape[1])
+    best_cost = np.inf
+    p = np.empty(starts.shape[1])
+    for s in range(starts.shape[0]):
+        p[:] = starts[s]
+        cost = _levenberg_marquardt(p, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, work)
+        if cost < best_cost:
+            best_cost = cost
+            best[:] = p
+    best_cost = _levenberg_marquardt(best, prof, exposure, full, centre, radius, lo, hi, scale, iterations, work)
+    return best, best_cost
+
+
+@njit(cache=True)
 def fit_bloomed(
     prof, exposure, full, centre, radius, period, floor, phases, duties, levels, first_iterations, iterations
 ):
@@ -510,32 +544,19 @@ def fit_bloomed(
     (times ``full``): every start gets ``first_iterations`` steps, the best one
     continues for ``iterations``.
     Returns the parameters (period within ±10 % of ``period``) and the cost."""
-    n = prof.size
-    lead = PSF_HALO + BLOOM_HALO
-    work = (
-        np.empty(n + 2 * lead),
-        np.empty(n + 2 * BLOOM_HALO),
-        np.full(2 * PSF_HALO + 2, -1.0),
-        np.full(2 * BLOOM_HALO + 2, -1.0),
-    )
     lo = np.array([0.9 * period, -2.0 * period, 0.02 * period, 0.3 * full, -20.0, 0.0, 0.3, 0.0, 0.1])
     hi = np.array([1.1 * period, 3.0 * period, 0.98 * period, 100.0 * full, full, 1.0, 5.0, 0.4, 2.5])
     scale = np.array([period, period, period, full, full, 1.0, 1.0, 1.0, 1.0])
-    best = np.empty(BLOOM_PARAMS)
-    best_cost = np.inf
-    p = np.empty(BLOOM_PARAMS)
+    starts = np.empty((phases.size * duties.size * levels.size, BLOOM_PARAMS))
+    k = 0
     for phase in phases:
         for duty in duties:
             for level in levels:
-                p[:] = (period, phase * period, duty * period, level * full, floor, 0.2, 2.0, 0.1, 0.8)
-                cost = _levenberg_marquardt(
-                    p, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, work
-                )
-                if cost < best_cost:
-                    best_cost = cost
-                    best[:] = p
-    best_cost = _levenberg_marquardt(best, prof, exposure, full, centre, radius, lo, hi, scale, iterations, work)
-    return best, best_cost
+                starts[k] = (period, phase * period, duty * period, level * full, floor, 0.2, 2.0, 0.1, 0.8)
+                k += 1
+    return _fit_from_starts(
+        starts, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, iterations, bloom_work(prof.size)
+    )
 
 
 @njit(cache=True)
@@ -545,19 +566,16 @@ def fit_pulse_train(prof, exposure, period, phases, duties, first_iterations, it
     :func:`fit_bloomed` does. Returns the parameters (period within ±10 % of
     ``period``) and the cost."""
     span = max(prof.max() - prof.min(), 1.0)
-    work = (np.empty(1), np.empty(1), np.empty(1), np.empty(1))  # the bloom model's, unused
     lo = np.array([0.9 * period, -2.0 * period, 0.02 * period, 0.0, -10.0 * span, -10.0 * span, -50.0])
     hi = np.array([1.1 * period, 3.0 * period, 0.98 * period, 10.0 * span, 10.0 * span, 10.0 * span, 255.0])
     scale = np.array([period, period, period, span, span, span, span])
-    best = np.empty(PULSE_PARAMS)
-    best_cost = np.inf
-    p = np.empty(PULSE_PARAMS)
+    starts = np.empty((phases.size * duties.size, PULSE_PARAMS))
+    k = 0
     for phase in phases:
         for duty in duties:
-            p[:] = (period, phase * period, duty * period, span, 0.0, 0.0, prof.min())
-            cost = _levenberg_marquardt(p, prof, exposure, 0.0, 0.0, 0.0, lo, hi, scale, first_iterations, work)
-            if cost < best_cost:
-                best_cost = cost
-                best[:] = p
-    best_cost = _levenberg_marquardt(best, prof, exposure, 0.0, 0.0, 0.0, lo, hi, scale, iterations, work)
-    return best, best_cost
+            starts[k] = (period, phase * period, duty * period, span, 0.0, 0.0, prof.min())
+            k += 1
+    # The bloom model's work arrays go unused, but keep _levenberg_marquardt's one signature.
+    return _fit_from_starts(
+        starts, prof, exposure, 0.0, 0.0, 0.0, lo, hi, scale, first_iterations, iterations, bloom_work(1)
+    )

@@ -149,7 +149,7 @@ def test_it_reads_a_period_of_three_rows_on_a_clipped_node(frequency, exposure_u
     )
 
 
-def _with_and_without(monkeypatch, setting: tuple[str, float], node: NodeLight, **frame):
+def _with_and_without(monkeypatch, setting: tuple[str, object], node: NodeLight, **frame):
     """The node's reading, and its reading with one of the module's constants changed (``setting``)."""
     read = reading(node, **frame)
     monkeypatch.setattr(fingerprint, *setting)

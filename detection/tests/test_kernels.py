@@ -567,11 +567,8 @@ def test_bloom_model_matches_reference():
         p = _bloom_params(rng)
         n = int(rng.integers(10, 90))
         exposure, centre, radius = rng.uniform(0.3, 8.0), n / 2 + rng.uniform(-2, 2), n / 2 / 0.8
-        lead = fk.PSF_HALO + fk.BLOOM_HALO
         out = np.empty(n)
-        work = (np.empty(n + 2 * lead), np.empty(n + 2 * fk.BLOOM_HALO))
-        taps = (np.full(2 * fk.PSF_HALO + 2, -1.0), np.full(2 * fk.BLOOM_HALO + 2, -1.0))
-        fk.bloom_model(p, n, exposure, 250.0, centre, radius, out, *work, *taps)
+        fk.bloom_model(p, n, exposure, 250.0, centre, radius, out, *fk.bloom_work(n))
         np.testing.assert_allclose(out, ref.bloom_model_reference(p, n, exposure, 250.0, centre, radius), atol=1e-9)
 
 
@@ -586,11 +583,8 @@ def test_the_bloom_fit_recovers_the_period_of_its_own_model(p):
     # A noiseless model profile of 3.5 periods, the fit started 3 % off the period.
     p = np.array(p)
     n = int(3.5 * p[0])
-    lead = fk.PSF_HALO + fk.BLOOM_HALO
     prof = np.empty(n)
-    work = (np.empty(n + 2 * lead), np.empty(n + 2 * fk.BLOOM_HALO))
-    taps = (np.full(2 * fk.PSF_HALO + 2, -1.0), np.full(2 * fk.BLOOM_HALO + 2, -1.0))
-    fk.bloom_model(p, n, 1.5, 250.0, n / 2, n / 1.6, prof, *work, *taps)
+    fk.bloom_model(p, n, 1.5, 250.0, n / 2, n / 1.6, prof, *fk.bloom_work(n))
     phases, duties, levels = np.arange(6) / 6.0, np.array([0.3, 0.7]), np.array([3.0])
     fitted, cost = fk.fit_bloomed(
         prof, 1.5, 250.0, n / 2, n / 1.6, 1.03 * p[0], float(prof.min()), phases, duties, levels, 8, 60

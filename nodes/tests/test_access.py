@@ -6,6 +6,7 @@ from django.test.utils import CaptureQueriesContext
 
 from nodes.access import has_role, role_in, visible_testbed_with_role, visible_testbeds_with_role
 from nodes.choices import Role
+from nodes.models import Membership
 
 
 @pytest.mark.parametrize(
@@ -34,9 +35,7 @@ def test_testbeds_the_user_is_not_a_member_of_stay_invisible(testbed, other_test
 
 
 @pytest.mark.parametrize("who", ["viewer", "operator", "manager", "outsider", "staff", "anonymous"])
-def test_the_compiled_lookup_answers_what_the_queryset_answers(testbed, other_testbed, users, who, make_user):
-    from nodes.models import Membership
-
+def test_the_compiled_lookup_answers_what_the_queryset_answers(testbed, other_testbed, users, who):
     user = users[who]
     if who == "outsider":  # a member of the other testbed only
         Membership.objects.create(user=user, testbed=other_testbed, role=Role.OPERATOR)
