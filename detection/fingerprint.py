@@ -105,10 +105,13 @@ BLOOM_FIT_MAX_PERIODS = 5.0
 # (on ten hard sets, readings more than 1 % off went from 12 to 8 of 453 nodes).
 BLOOM_FIT_REACH = PROFILE_REACH
 # Its period is taken only when the model explains nearly all of the profile's
-# variance (a fit stuck in a wrong basin explains 0.1-0.4 of it, a good one 0.99+)
-BLOOM_FIT_MIN_R2 = 0.98
-# and stays within this share of the harmonic period (it may move 10 %),
-BLOOM_FIT_MAX_SHIFT = 0.05
+# variance (a fit stuck in a wrong basin explains 0.1-0.4 of it, a good one 0.97+:
+# of two nodes far over full scale, with some 26 and 36 rows, whose fits explained
+# 0.976, one read 0.2 % off, the other 0.6 %, against 2 % by the harmonics)
+BLOOM_FIT_MIN_R2 = 0.97
+# and stays within this share of the harmonic period (it may move 10 %: a node 10 px
+# in radius, its harmonic period 5.2 % long, was fitted to 0.1 %),
+BLOOM_FIT_MAX_SHIFT = 0.07
 # and leaves at most this share of what the harmonic fit leaves unexplained: clearly
 # better, not just as good (a profile only just over full scale, which three
 # harmonics still describe, left 0.3-0.4 of it and the fit's period was off by 1 %).
@@ -133,8 +136,10 @@ BLOOM_FIT_STEPS = 30
 # by the harmonics, 158 with the model, of all 448 such nodes 410 and 418).
 PULSE_FIT_MAX_PERIODS = 6.0
 # Its period is taken when it leaves at most this share of the harmonic fit's
-# residual (a sine's fit leaves tens of times it) and stays within BLOOM_FIT_MAX_SHIFT.
+# residual (a sine's fit leaves tens of times it) and stays within this share of the
+# harmonic period.
 PULSE_FIT_MAX_RESIDUAL_SHARE = 0.8
+PULSE_FIT_MAX_SHIFT = 0.05
 # Its starts (as the bloom fit's): far fewer than the bloom fit needs. On those 448
 # nodes 2 phases × 1 duty read as many within 1 % as 6 × 2 did, in 0.06 ms a node, not
 # 0.34 (it runs on one hard frame in 12, so its cost moves the median frame's).
@@ -371,7 +376,7 @@ def _pulse_train_period(prof: np.ndarray, period: float, exposure: float, harmon
         prof, exposure, period, PULSE_FIT_PHASES, PULSE_FIT_DUTIES, BLOOM_FIT_FIRST_STEPS, BLOOM_FIT_STEPS
     )
     too_much_left = cost / prof.size > PULSE_FIT_MAX_RESIDUAL_SHARE * harmonic_residual
-    if too_much_left or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
+    if too_much_left or abs(fitted[0] / period - 1.0) > PULSE_FIT_MAX_SHIFT:
         return period
     return float(fitted[0])
 

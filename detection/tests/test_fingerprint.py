@@ -305,3 +305,39 @@ def test_the_sensor_model_must_explain_the_profile_clearly_better_than_the_harmo
     assert fingerprint._bloomed_period(*args) == 5.2158
     monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_RESIDUAL_SHARE", math.inf)
     assert abs(fingerprint._bloomed_period(*args) / 5.2111 - 1.0) > 0.01
+
+
+# Recorded on hard seed 612002 (frame 375): a PWM of 4116 Hz (7.796 rows a period,
+# 31.2 µs rows) 2.5 times over full scale, its dips a row or two wide. Three harmonics
+# read the period 2 % long; the model's fit explains 0.976 of the profile and reads it
+# 0.2 % short.
+NARROW_DIPS = [
+    252.000, 252.000, 252.000, 72.176, 240.833, 252.000, 252.000, 252.000, 252.000, 252.000, 252.000, 81.417,
+    252.000, 252.000, 252.000, 252.000, 252.000, 252.000, 251.920, 102.400, 252.000, 252.000, 252.000, 252.000,
+    252.000, 252.000, 206.870, 155.545, 252.000, 252.000, 252.000, 252.000, 252.000, 252.000, 106.500, 132.583,
+]  # fmt: skip
+
+
+def test_the_sensor_model_is_taken_when_it_explains_nearly_all_of_a_profile_of_narrow_dips(monkeypatch):
+    prof = np.array(NARROW_DIPS)
+    args = (prof, 7.9533, 2.0392, 81.4167, 252.0, 17.6544, 19.421, 14825.02 / prof.size)
+    assert fingerprint._bloomed_period(*args) == pytest.approx(7.7958, rel=0.005)
+    monkeypatch.setattr(fingerprint, "BLOOM_FIT_MIN_R2", 0.98)
+    assert fingerprint._bloomed_period(*args) == 7.9533
+
+
+# Recorded on hard seed 613004 (frame 155): a PWM of 3519 Hz (5.716 rows a period,
+# 49.7 µs rows) 3.5 times over full scale on a node 10 px in radius. Three harmonics
+# read the period 5.5 % long; the model's fit, 5.1 % away from them, 0.1 % long.
+SMALL_CLIPPED = [
+    78.250, 15.400, 18.917, 70.333, 253.231, 250.714, 21.571, 17.929, 21.714,
+    191.929, 250.214, 251.857, 17.214, 15.833, 19.833, 248.636, 250.600, 124.000,
+]  # fmt: skip
+
+
+def test_the_sensor_model_may_move_the_harmonic_period_by_more_than_5_percent(monkeypatch):
+    prof = np.array(SMALL_CLIPPED)
+    args = (prof, 6.0294, 1.9171, 15.4, 251.8571, 8.2934, 10.0702, 11280.1 / prof.size)
+    assert fingerprint._bloomed_period(*args) == pytest.approx(5.7158, rel=0.005)
+    monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_SHIFT", 0.05)
+    assert fingerprint._bloomed_period(*args) == 6.0294
