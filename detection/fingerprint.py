@@ -129,6 +129,7 @@ BLOOM_FIT_DUTIES = np.array([0.3, 0.7])
 BLOOM_FIT_LEVELS = np.array([3.0, 8.0])  # times full scale: from 3 alone, a node 6.4 times over stuck in a wrong basin
 BLOOM_FIT_FIRST_STEPS = 8
 BLOOM_FIT_STEPS = 30
+WHOLE_SENSOR = (-(1 << 30), 1 << 30)  # profile rows: a node the frame's edge does not cut
 # Below full scale, with few periods in view, three harmonics do not draw a pulse
 # train's corners either, and read its period up to 1 % off; the exposure-window mean
 # of a pulse train times a quadratic envelope (the optics blur the disk, not the
@@ -271,8 +272,9 @@ def read_stripes(
     exposure_rows = float(camera.exposure_us or 0.0) / float(camera.row_time_us)
     harmonic_residual = (total - explained) / n
     if clipped and periods < BLOOM_FIT_MAX_PERIODS and exposure_rows:
+        sensor = (-model_first, gray.shape[0] - model_first)  # the frame's rows, in the profile's
         period_rows = _bloomed_period(
-            model_prof, period_rows, exposure_rows, lo, hi, det.cy - model_first, det.radius, harmonic_residual
+            model_prof, period_rows, exposure_rows, lo, hi, det.cy - model_first, det.radius, harmonic_residual, sensor
         )
         periods = n / period_rows
     elif not clipped and periods < PULSE_FIT_MAX_PERIODS and exposure_rows:
@@ -350,19 +352,20 @@ def _bloomed_period(
     centre: float,
     radius: float,
     harmonic_residual: float,
+    sensor: tuple[int, int] = WHOLE_SENSOR,
 ) -> float:
     """The period of the bloom-aware model fitted to a clipped profile (``hi``: its
-    clip level; ``centre``: the disk's centre in profile rows), or ``period`` (the
-    harmonic one, whose fit left ``harmonic_residual``, its mean square a row) when
-    the model does not explain the profile clearly better (``prof``: its rows to
-    BLOOM_FIT_REACH)."""
-    fitted, cost = _fit_bloomed(prof, exposure, hi, centre, radius, period, lo)
+    clip level; ``centre``: the disk's centre and ``sensor`` the frame's first and
+    end rows, in profile rows), or ``period`` (the harmonic one, whose fit left
+    ``harmonic_residual``, its mean square a row) when the model does not explain
+    the profile clearly better (``prof``: its rows to BLOOM_FIT_REACH)."""
+    fitted, cost = _fit_bloomed(prof, exposure, hi, centre, radius, period, lo, sensor)
     total = float(np.sum((prof - prof.mean()) ** 2))
     if total <= 0 or 1.0 - cost / total < BLOOM_FIT_MIN_R2 or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
         return period
     if cost / prof.size > BLOOM_FIT_MAX_RESIDUAL_SHARE * harmonic_residual:
         return period
-    _, half_cost = _fit_bloomed(prof, exposure, hi, centre, radius, 2.0 * period, lo)
+    _, half_cost = _fit_bloomed(prof, exposure, hi, centre, radius, 2.0 * period, lo, sensor)
     if half_cost < BLOOM_FIT_MIN_HALF_RESIDUAL * cost:
         return period
     return float(fitted[0])
@@ -389,6 +392,7 @@ def _fit_bloomed(
     radius: float,
     period: float,
     lo: float,
+    sensor: tuple[int, int],
 ) -> tuple[np.ndarray, float]:
     """The bloom-aware model fitted near ``period`` from the module's starts."""
     return fit_bloomed(
@@ -404,6 +408,8 @@ def _fit_bloomed(
         BLOOM_FIT_LEVELS,
         BLOOM_FIT_FIRST_STEPS,
         BLOOM_FIT_STEPS,
+        sensor[0],
+        sensor[1],
     )
 
 

@@ -328,7 +328,7 @@ def warm_up(basis: np.ndarray) -> None:
     duty_and_squareness(prof, 2, lo, hi)
     midline_crossings(prof, lo, hi, 0.15)
     one = np.ones(1)
-    fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1)
+    fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1, 0, n)
     fit_pulse_train(prof, 1.0, 4.0, np.zeros(1), one, 1, 1)
 
 
@@ -375,14 +375,17 @@ def _gauss_taps(sigma, halo, taps):
 
 
 @njit(cache=True)
-def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_taps, bloom_taps):
+def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_taps, bloom_taps, sensor):
     """The profile (``n`` rows, into ``out``) a PWM light far over full scale leaves:
     each row's exposure-window mean of the pulse train times the on level (less the
     diffuser's fall-off towards the rim, and dark beyond the disk's ``radius`` from
     row ``centre``) over the floor, blurred by the optics, its excess over ``full``
     spread along the column by the bloom's Gaussian, and clipped at ``full``.
     ``source``, ``blurred`` and the taps are work arrays (n + 2·(both halos) and
-    n + 2·BLOOM_HALO rows; 2·halo + 2 values, the last -1 before their first use)."""
+    n + 2·BLOOM_HALO rows; 2·halo + 2 values, the last -1 before their first use);
+    ``sensor`` holds the sensor's first and end rows in profile rows: the optics see
+    the light beyond the frame's edge, but no charge spills from rows that are not
+    on the sensor (a node cut by the edge)."""
     period, phase, on, level, floor = p[0], p[1], p[2], p[3], p[4]
     share, bloom_sigma, falloff, blur = p[5], p[6], p[7], p[8]
     lead = PSF_HALO + BLOOM_HALO  # source row i is profile row i - lead
@@ -402,20 +405,22 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
         blurred[y + BLOOM_HALO] = s
     for i in range(n):
         spill = 0.0
-        for k in range(-bloom_half, bloom_half + 1):
+        for k in range(max(-bloom_half, sensor[0] - i), min(bloom_half, sensor[1] - 1 - i) + 1):
             spill += bloom_taps[k + bloom_half] * max(blurred[i + BLOOM_HALO + k] - full, 0.0)
         out[i] = min(full, blurred[i + BLOOM_HALO] + share * spill)
 
 
 @njit(cache=True)
-def bloom_work(n):
+def bloom_work(n, sensor_first=-(1 << 30), sensor_end=1 << 30):
     """:func:`bloom_model`'s work arrays for a profile of ``n`` rows: the source and
-    blurred rows, then the two blurs' taps (their σ slot -1: none computed yet)."""
+    blurred rows, the two blurs' taps (their σ slot -1: none computed yet), and the
+    sensor's rows (profile rows ``sensor_first`` … ``sensor_end``; all, by default)."""
     return (
         np.empty(n + 2 * (PSF_HALO + BLOOM_HALO)),
         np.empty(n + 2 * BLOOM_HALO),
         np.full(2 * PSF_HALO + 2, -1.0),
         np.full(2 * BLOOM_HALO + 2, -1.0),
+        np.array([sensor_first, sensor_end], dtype=np.int64),
     )
 
 
@@ -444,7 +449,7 @@ def _residuals(p, prof, exposure, full, centre, radius, out, work):
     if p.size == PULSE_PARAMS:
         pulse_train_model(p, prof.size, exposure, out)
     else:
-        bloom_model(p, prof.size, exposure, full, centre, radius, out, work[0], work[1], work[2], work[3])
+        bloom_model(p, prof.size, exposure, full, centre, radius, out, work[0], work[1], work[2], work[3], work[4])
     cost = 0.0
     for i in range(prof.size):
         out[i] -= prof[i]
@@ -537,12 +542,26 @@ def _fit_from_starts(starts, prof, exposure, full, centre, radius, lo, hi, scale
 
 @njit(cache=True)
 def fit_bloomed(
-    prof, exposure, full, centre, radius, period, floor, phases, duties, levels, first_iterations, iterations
+    prof,
+    exposure,
+    full,
+    centre,
+    radius,
+    period,
+    floor,
+    phases,
+    duties,
+    levels,
+    first_iterations,
+    iterations,
+    sensor_first,
+    sensor_end,
 ):
     """The bloom-aware model (:func:`bloom_model`) fitted to a clipped profile by least
     squares, from a start at each phase (share of ``period``), duty and on level
     (times ``full``): every start gets ``first_iterations`` steps, the best one
-    continues for ``iterations``.
+    continues for ``iterations``. The sensor's rows are ``sensor_first`` …
+    ``sensor_end`` (profile rows).
     Returns the parameters (period within ±10 % of ``period``) and the cost."""
     lo = np.array([0.9 * period, -2.0 * period, 0.02 * period, 0.3 * full, -20.0, 0.0, 0.3, 0.0, 0.1])
     hi = np.array([1.1 * period, 3.0 * period, 0.98 * period, 100.0 * full, full, 1.0, 5.0, 0.4, 2.5])
@@ -555,7 +574,18 @@ def fit_bloomed(
                 starts[k] = (period, phase * period, duty * period, level * full, floor, 0.2, 2.0, 0.1, 0.8)
                 k += 1
     return _fit_from_starts(
-        starts, prof, exposure, full, centre, radius, lo, hi, scale, first_iterations, iterations, bloom_work(prof.size)
+        starts,
+        prof,
+        exposure,
+        full,
+        centre,
+        radius,
+        lo,
+        hi,
+        scale,
+        first_iterations,
+        iterations,
+        bloom_work(prof.size, sensor_first, sensor_end),
     )
 
 

@@ -9,8 +9,9 @@ The physics, in the order light meets the sensor:
    row is exposing, so halos carry the same stripes as the node;
 3. row ``r`` integrates from ``t0 + r·row_time`` for ``exposure`` (rolling shutter);
 4. the signal is ``irradiance · exposure · gain``, with shot and read noise;
-5. charge above the full well spills to neighbours (blooming), then the ADC clips
-   to 8 bits; the frame is encoded to PNG or JPEG.
+5. charge above the full well spills to neighbours (blooming; none from beyond the
+   sensor's edge, where there are no pixels), then the ADC clips to 8 bits; the
+   frame is encoded to PNG or JPEG.
 
 Ground truth records every node's circle, its box clipped to the frame, and how
 much of it is visible (in the frame and lit), so that an evaluation can ignore a
@@ -329,6 +330,7 @@ def _sensor(signal: np.ndarray, optics: Optics, rng: np.random.Generator) -> np.
     excess = np.maximum(noisy - full_well, 0.0)
     if optics.bloom > 0 and float(excess.max()) > 0:
         # Excess charge leaks mostly along the column (CMOS blooming) and a little sideways.
-        spill = cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5)
+        # Beyond the sensor's edge there are no pixels, and no charge to spill from them.
+        spill = cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5, borderType=cv2.BORDER_CONSTANT)
         noisy = noisy + optics.bloom * spill
     return np.clip(noisy, 0.0, 255.0)

@@ -409,7 +409,9 @@ def closed_mask_reference(excess: np.ndarray, delta: float, rows: int) -> np.nda
     return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((rows, 1), np.uint8))
 
 
-def bloom_model_reference(p: np.ndarray, n: int, exposure: float, full: float, centre: float, radius: float):
+def bloom_model_reference(
+    p: np.ndarray, n: int, exposure: float, full: float, centre: float, radius: float, sensor=(-(1 << 30), 1 << 30)
+):
     """:func:`detection.fingerprint_kernels.bloom_model` by whole-array convolutions."""
     period, phase, on, level, floor, share, bloom_sigma, falloff, blur = p
 
@@ -429,5 +431,7 @@ def bloom_model_reference(p: np.ndarray, n: int, exposure: float, full: float, c
     lit = floor + level * (1.0 - falloff * u * u) * (on_time(y + exposure) - on_time(y)) / exposure
     source = np.where(np.abs(y - centre) <= radius, lit, floor)
     blurred = np.convolve(source, psf, "valid")  # rows -hb … n + hb
-    spill = np.convolve(np.maximum(blurred - full, 0.0), bloom, "valid")
+    rows = np.arange(-hb, n + hb)
+    on_sensor = (rows >= sensor[0]) & (rows < sensor[1])
+    spill = np.convolve(np.where(on_sensor, np.maximum(blurred - full, 0.0), 0.0), bloom, "valid")
     return np.minimum(full, blurred[hb : hb + n] + share * spill)

@@ -7,6 +7,7 @@ from detection import fingerprint
 from detection.detectors import get_detector
 from detection.fingerprint import _baseline, _dip_period, _explained, read_stripes
 from detection.lights import NodeLight
+from detection.render.frame import Optics
 from detection.tests import frames
 
 
@@ -341,3 +342,25 @@ def test_the_sensor_model_may_move_the_harmonic_period_by_more_than_5_percent(mo
     assert fingerprint._bloomed_period(*args) == pytest.approx(5.7158, rel=0.005)
     monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_SHIFT", 0.05)
     assert fingerprint._bloomed_period(*args) == 6.0294
+
+
+def test_no_charge_spills_into_the_model_from_rows_beyond_the_frame_s_edge(monkeypatch):
+    # 2600 Hz, 20 µs rows (19 rows a period), 11 times over full scale, on a node 25 px
+    # in radius whose centre is 22 rows below the frame's top edge: no pixel above that
+    # edge collects charge to spill down. The sensor model, told where the frame ends,
+    # reads it within 0.5 %; drawing the excess of the rows beyond (as if the frame went
+    # on), 6 % off.
+    node = NodeLight("A", 0.0, -0.435, "pwm", 2600.0, 0.6)
+    cam = frames.camera(row_time_us=20.0, exposure_us=60.0)
+    optics = Optics(halo_fraction=0.01, jpeg_quality=None, background_dn=10.0, read_noise_dn=1.0, bloom=0.3)
+    image, _, _ = frames.render(
+        [frames.node_source(node, phase=0.6, radius_m=0.05)], cam=cam, level=2400.0, optics=optics
+    )
+    (det,) = get_detector("blob").detect(image)
+    assert det.cy - det.radius < 0  # cut by the top edge
+    r = read_stripes(image[:, :, 1], det, cam.resolved(640, 480))
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(2600.0, rel=0.005), r
+    whole = fingerprint._bloomed_period
+    monkeypatch.setattr(fingerprint, "_bloomed_period", lambda *args: whole(*args[:8]))  # no sensor rows
+    off = read_stripes(image[:, :, 1], det, cam.resolved(640, 480))
+    assert off.fingerprint is not None and abs(off.fingerprint.frequency_hz / 2600.0 - 1.0) > 0.01, off

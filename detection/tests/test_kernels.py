@@ -563,6 +563,7 @@ def _bloom_params(rng):
 
 def test_bloom_model_matches_reference():
     rng = np.random.default_rng(11)
+    cut_differs = 0
     for _ in range(40):
         p = _bloom_params(rng)
         n = int(rng.integers(10, 90))
@@ -570,6 +571,13 @@ def test_bloom_model_matches_reference():
         out = np.empty(n)
         fk.bloom_model(p, n, exposure, 250.0, centre, radius, out, *fk.bloom_work(n))
         np.testing.assert_allclose(out, ref.bloom_model_reference(p, n, exposure, 250.0, centre, radius), atol=1e-9)
+        # A node cut by the frame's edge: no charge spills from the rows beyond it.
+        sensor = (int(rng.integers(-5, 5)), n - int(rng.integers(-5, 5)))
+        fk.bloom_model(p, n, exposure, 250.0, centre, radius, out, *fk.bloom_work(n, *sensor))
+        cut = ref.bloom_model_reference(p, n, exposure, 250.0, centre, radius, sensor)
+        np.testing.assert_allclose(out, cut, atol=1e-9)
+        cut_differs += not np.allclose(cut, ref.bloom_model_reference(p, n, exposure, 250.0, centre, radius))
+    assert cut_differs >= 10  # the sensor's edge mattered in a good share of them
 
 
 @pytest.mark.parametrize(
@@ -587,7 +595,7 @@ def test_the_bloom_fit_recovers_the_period_of_its_own_model(p):
     fk.bloom_model(p, n, 1.5, 250.0, n / 2, n / 1.6, prof, *fk.bloom_work(n))
     phases, duties, levels = np.arange(6) / 6.0, np.array([0.3, 0.7]), np.array([3.0])
     fitted, cost = fk.fit_bloomed(
-        prof, 1.5, 250.0, n / 2, n / 1.6, 1.03 * p[0], float(prof.min()), phases, duties, levels, 8, 60
+        prof, 1.5, 250.0, n / 2, n / 1.6, 1.03 * p[0], float(prof.min()), phases, duties, levels, 8, 60, -n, 2 * n
     )
     assert fitted[0] == pytest.approx(p[0], rel=2e-3)
     assert cost < (1.0 - BLOOM_FIT_MIN_R2) * np.sum((prof - prof.mean()) ** 2)  # it would be taken

@@ -1,9 +1,11 @@
 import json
 
+import cv2
 import numpy as np
 import pytest
 
 from detection.render import load_dataset, write_dataset
+from detection.render.frame import Optics, _sensor
 from detection.render.physics import Waveform, row_means, stripe_period_rows
 from detection.render.presets import sample_frame
 from detection.tests import frames
@@ -87,3 +89,16 @@ def test_the_thesis_preset_follows_table_6_1():
 def test_an_unknown_preset_is_refused():
     with pytest.raises(ValueError, match="unknown preset"):
         sample_frame("easy", np.random.default_rng(0))
+
+
+def test_no_charge_spills_from_beyond_the_sensor_s_edge():
+    # A band of rows 0-4 four times over full scale, dark below, no noise: the charge
+    # that row 7 gets is the band's excess spread by the column's Gaussian alone; no
+    # mirrored band above the frame's top edge adds to it.
+    signal = np.zeros((40, 30), np.float32)
+    signal[:5] = 1000.0
+    optics = Optics(bloom=0.5, read_noise_dn=0.0, shot_noise_k=0.0)
+    out = _sensor(signal, optics, np.random.default_rng(0))
+    taps = cv2.getGaussianKernel(21, 2.5, cv2.CV_32F).ravel()  # the 21 taps OpenCV takes for σ 2.5
+    spill = sum(taps[10 + 7 - y] * (1000.0 - 255.0) for y in range(5))
+    assert out[7, 15] == pytest.approx(0.5 * spill, rel=1e-4)
