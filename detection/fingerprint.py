@@ -13,7 +13,9 @@ profile*, then:
   Nyquist limit enter folded, as the rows sample them: a period of three rows
   needs them); frequency = 1e6 / (period · row_time_us).
   When half the frequency explains the profile clearly better, the reading was a
-  second harmonic of a period too long for the node (``too_few_periods``).
+  second harmonic of a period too long for the node (``too_few_periods``); on a
+  long profile, that octave, or twice the frequency where the rows fold it above
+  the periodogram's range, is taken instead (``_right_octave``).
   A clipped profile of few periods is then fitted with a model of the sensor
   (pulse train, exposure window, optics' blur, blooming along the column, clip)
   whose period replaces the harmonic one where it explains the profile clearly
@@ -87,6 +89,17 @@ CLIPPED_PROFILE_REACH = 0.8
 MIN_ROWS = 8
 PWM_SQUARENESS = 0.72
 SUBHARMONIC_GAIN = 0.08
+# On a long profile, a harmonic the rows fold onto another's frequency can pass the
+# periodogram's peak off an octave out: near a period of 5 rows the 2nd harmonic of
+# twice the frequency folds onto the fundamental (a node of 4.96 rows read at twice
+# its frequency), and a frequency above the peak search's 0.45 cycles a row is read
+# at one whose 2nd harmonic the rows fold onto it (2.1 rows read as 4.2 or 3.8). The octave that leaves
+# at most this share of the other's unexplained variance is taken: a sine fitted at
+# half its frequency leaves about as much as at its own (its 2nd harmonic is the
+# sine), so it stays.
+OCTAVE_RESIDUAL_SHARE = 0.5
+OCTAVE_MIN_PERIODS = 2 * MIN_PERIODS + 2  # shorter, half the frequency is too few periods (below)
+PEAK_MAX_FREQUENCY = 0.45  # cycles a row: harmonic_peak's upper limit
 SATURATED_DN = 235.0  # a profile topping out here was clipped (a tinted white clips below 255 in gray)
 # Far over full scale, the optics' blur spreads each clipped stripe by a pixel or two
 # either way: rows a pulse's duty may read too wide by on a saturated profile.
@@ -250,6 +263,8 @@ def read_stripes(
     if f * n < 0.8 * MIN_PERIODS:
         return StripeReading(None, "too_few_periods", f * n, depth)
     f, explained, explained_at_half, total = _refine(y, f)
+    if f * n >= OCTAVE_MIN_PERIODS:
+        f, explained, explained_at_half = _right_octave(y, f, explained, explained_at_half, total)
     periods = f * n
     r2 = float(explained / total) if total > 0 else 0.0  # y has no mean left
     if periods < MIN_PERIODS:
@@ -298,6 +313,28 @@ def read_stripes(
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, duty_range)
+
+
+def _right_octave(
+    y: np.ndarray, f: float, explained: float, explained_at_half: float, total: float
+) -> tuple[float, float, float]:
+    """``f`` (cycles a row, its fit explaining ``explained`` of ``y``'s ``total``), or
+    half or twice it (folded) when that octave leaves clearly less unexplained
+    (OCTAVE_RESIDUAL_SHARE); with its explained variance and its half's."""
+    left = total - explained
+    if total - explained_at_half < OCTAVE_RESIDUAL_SHARE * left:
+        return _refine(y, 0.5 * f)[:3]
+    # Twice a frequency, where the rows fold it to, is no better than it when the peak
+    # search could have returned it (its 2nd harmonic is that frequency); only one
+    # above the search's limit may be.
+    twice = abs(2.0 * f - round(2.0 * f))
+    # (Its refinement's grid must stay below 0.5, where the 2nd harmonic folds onto the
+    # baseline's constant.)
+    if PEAK_MAX_FREQUENCY < twice and twice * REFINE_OFFSETS[-1] < 0.5:
+        g, g_explained, g_half, _ = _refine(y, twice)
+        if total - g_explained < OCTAVE_RESIDUAL_SHARE * left:
+            return g, g_explained, g_half
+    return f, explained, explained_at_half
 
 
 def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:

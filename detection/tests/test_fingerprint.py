@@ -364,3 +364,49 @@ def test_no_charge_spills_into_the_model_from_rows_beyond_the_frame_s_edge(monke
     monkeypatch.setattr(fingerprint, "_bloomed_period", lambda *args: whole(*args[:8]))  # no sensor rows
     off = read_stripes(image[:, :, 1], det, cam.resolved(640, 480))
     assert off.fingerprint is not None and abs(off.fingerprint.frequency_hz / 2600.0 - 1.0) > 0.01, off
+
+
+# Recorded on hard seed 616003 (frame 365): a PWM of 4363 Hz and 70 % duty (4.959 rows
+# a period, 46.2 µs rows) 1.4 times over full scale, its dips a row wide. Near a period
+# of 5 rows the 2nd harmonic of twice the frequency folds onto the fundamental, and the
+# periodogram's peak is that octave.
+FIVE_ROWS = [
+    246.6, 247.7, 246.9, 45.2, 208.5, 250.7, 243.4, 249.5, 35.5, 229.1, 248.4, 247.1, 247.8, 37.8, 238.8,
+    249.9, 244.1, 248.6, 34.0, 247.7, 247.8, 247.3, 248.8, 34.5, 248.2, 247.5, 247.3, 248.3, 35.2, 249.3,
+    247.5, 247.8, 247.7, 34.7, 246.7, 248.0, 244.7, 249.7, 30.3, 251.0, 240.3, 250.3, 244.7, 38.8, 244.2,
+    249.6, 246.3, 236.2, 35.6, 247.3, 247.1, 250.2, 217.4, 39.2, 244.8, 246.9, 249.0, 205.8, 45.2, 248.0,
+]  # fmt: skip
+
+
+def test_a_long_profile_is_not_read_an_octave_up_where_the_rows_fold_a_harmonic(monkeypatch):
+    prof = np.array(FIVE_ROWS)
+    n = prof.size
+    _, _, y = fingerprint.levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
+    size = 1 << int(math.ceil(math.log2(8 * n)))
+    peak = fingerprint.harmonic_peak(np.fft.rfft(y, size), n, size, fingerprint._aliased(n))
+    assert peak == pytest.approx(2.0 / 4.959, rel=0.01)  # twice the frequency
+    f, explained, half, total = fingerprint._refine(y, peak)
+    assert fingerprint._right_octave(y, f, explained, half, total)[0] == pytest.approx(1.0 / 4.959, rel=0.01)
+    monkeypatch.setattr(fingerprint, "OCTAVE_RESIDUAL_SHARE", 0.0)
+    assert fingerprint._right_octave(y, f, explained, half, total)[0] == f
+
+
+def test_a_period_of_2_1_rows_is_read_above_the_peak_search_s_limit(monkeypatch):
+    # 23 810 Hz with 20 µs rows: 0.476 cycles a row, above the periodogram's 0.45; the
+    # peak is at a frequency whose 2nd harmonic the rows fold onto it (45 % low).
+    node = NodeLight("A", 0.0, 0.0, "pwm", 1e6 / (2.1 * 20.0), 0.4)
+    frame = dict(row_time_us=20.0, exposure_us=25.0, level=470.0, radius_m=0.075, phase=0.1)
+    _read_within_and_off_without(monkeypatch, ("OCTAVE_RESIDUAL_SHARE", 0.0), node, 0.005, **frame)
+
+
+@pytest.mark.parametrize("frequency", [5000.0, 8000.0, 11000.0])
+def test_a_sine_is_not_read_at_half_its_frequency_on_a_long_profile(monkeypatch, frequency):
+    # Fitted at half its frequency a sine leaves about as much as at its own (its 2nd
+    # harmonic is the sine): the octave check leaves it, as it would not if any octave
+    # leaving up to 3 times the residual were taken.
+    node = NodeLight("A", 0.0, 0.0, "sin", frequency, 0.5)
+    frame = dict(row_time_us=20.0, exposure_us=30.0, level=200.0, radius_m=0.08)
+    r, lax = _with_and_without(monkeypatch, ("OCTAVE_RESIDUAL_SHARE", 3.0), node, **frame)
+    assert r.periods >= fingerprint.OCTAVE_MIN_PERIODS
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(frequency, rel=0.005), r
+    assert lax.fingerprint is not None and lax.fingerprint.frequency_hz == pytest.approx(0.5 * frequency, rel=0.01)
