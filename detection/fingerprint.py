@@ -89,14 +89,14 @@ CLIPPED_PROFILE_REACH = 0.8
 MIN_ROWS = 8
 PWM_SQUARENESS = 0.72
 SUBHARMONIC_GAIN = 0.08
-# On a long profile, a harmonic the rows fold onto another's frequency can pass the
-# periodogram's peak off an octave out: near a period of 5 rows the 2nd harmonic of
-# twice the frequency folds onto the fundamental (a node of 4.96 rows read at twice
-# its frequency), and a frequency above the peak search's 0.45 cycles a row is read
-# at one whose 2nd harmonic the rows fold onto it (2.1 rows read as 4.2 or 3.8). The octave that leaves
-# at most this share of the other's unexplained variance is taken: a sine fitted at
-# half its frequency leaves about as much as at its own (its 2nd harmonic is the
-# sine), so it stays.
+# On a long profile, a harmonic the rows fold onto another's frequency can put the
+# periodogram's peak an octave out: near a period of 5 rows the 2nd harmonic of twice
+# the frequency folds onto the fundamental (a node of 4.96 rows read at twice its
+# frequency), and a frequency above the peak search's 0.45 cycles a row is read at
+# one whose 2nd harmonic the rows fold onto it (2.1 rows read as 4.2 or 3.8). The
+# octave that leaves at most this share of the other's unexplained variance is taken:
+# a sine fitted at half its frequency leaves about as much as at its own (its 2nd
+# harmonic is the sine), so it stays.
 OCTAVE_RESIDUAL_SHARE = 0.5
 OCTAVE_MIN_PERIODS = 2 * MIN_PERIODS + 2  # shorter, half the frequency is too few periods (below)
 PEAK_MAX_FREQUENCY = 0.45  # cycles a row: harmonic_peak's upper limit

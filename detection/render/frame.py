@@ -287,6 +287,9 @@ def _recorded_contrast(
     and one dip is no stripe pattern a frame resolves."""
     sig = np.asarray(row_signal, dtype=np.float32).reshape(-1, 1)
     excess = np.maximum(sig - 255.0, 0.0)
+    # Its ends are mirrored, unlike the sensor's edge in _sensor: the resolvable rule
+    # was set with ends that bloom like the rows inside (with no charge beyond them,
+    # 14 hard sets counted 671 resolvable nodes instead of 621, half the new ones unread).
     if optics.bloom > 0 and float(excess.max()) > 0:
         sig = sig + optics.bloom * cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5)
     sig = np.clip(sig, 0.0, 255.0)
