@@ -319,14 +319,6 @@ NARROW_DIPS = [
 ]  # fmt: skip
 
 
-def test_the_sensor_model_is_taken_when_it_explains_nearly_all_of_a_profile_of_narrow_dips(monkeypatch):
-    prof = np.array(NARROW_DIPS)
-    args = (prof, 7.9533, 2.0392, 81.4167, 252.0, 17.6544, 19.421, 14825.02 / prof.size)
-    assert fingerprint._bloomed_period(*args) == pytest.approx(7.7958, rel=0.005)
-    monkeypatch.setattr(fingerprint, "BLOOM_FIT_MIN_R2", 0.98)
-    assert fingerprint._bloomed_period(*args) == 7.9533
-
-
 # Recorded on hard seed 613004 (frame 155): a PWM of 3519 Hz (5.716 rows a period,
 # 49.7 µs rows) 3.5 times over full scale on a node 10 px in radius. Three harmonics
 # read the period 5.5 % long; the model's fit, 5.1 % away from them, 0.1 % long.
@@ -336,12 +328,35 @@ SMALL_CLIPPED = [
 ]  # fmt: skip
 
 
-def test_the_sensor_model_may_move_the_harmonic_period_by_more_than_5_percent(monkeypatch):
-    prof = np.array(SMALL_CLIPPED)
-    args = (prof, 6.0294, 1.9171, 15.4, 251.8571, 8.2934, 10.0702, 11280.1 / prof.size)
-    assert fingerprint._bloomed_period(*args) == pytest.approx(5.7158, rel=0.005)
-    monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_SHIFT", 0.05)
-    assert fingerprint._bloomed_period(*args) == 6.0294
+@pytest.mark.parametrize(
+    ("recorded", "args", "period", "setting"),
+    [
+        # Its fit is taken from an explained share of 0.97, not 0.98.
+        pytest.param(
+            NARROW_DIPS,
+            (7.9533, 2.0392, 81.4167, 252.0, 17.6544, 19.421, 14825.02),
+            7.7958,
+            ("BLOOM_FIT_MIN_R2", 0.98),
+            id="explaining 0.976",
+        ),
+        # It may move the harmonic period by 7 %, not only 5 %.
+        pytest.param(
+            SMALL_CLIPPED,
+            (6.0294, 1.9171, 15.4, 251.8571, 8.2934, 10.0702, 11280.1),
+            5.7158,
+            ("BLOOM_FIT_MAX_SHIFT", 0.05),
+            id="5.1 % from the harmonics",
+        ),
+    ],
+)
+def test_the_sensor_model_reads_a_recorded_clipped_profile(monkeypatch, recorded, args, period, setting):
+    # args: the harmonic period, exposure, lo, hi, centre and radius (rows), and the
+    # harmonic fit's residual over the profile.
+    prof = np.array(recorded)
+    args = (prof, *args[:-1], args[-1] / prof.size)
+    assert fingerprint._bloomed_period(*args) == pytest.approx(period, rel=0.005)
+    monkeypatch.setattr(fingerprint, *setting)
+    assert fingerprint._bloomed_period(*args) == args[1]  # the harmonic period stands
 
 
 def test_no_charge_spills_into_the_model_from_rows_beyond_the_frame_s_edge(monkeypatch):
