@@ -18,9 +18,11 @@ Identification is also scored on the nodes whose stripes the frame *resolves*
 (:func:`detection.evaluation.stripes_resolved`: at least three stripe periods
 across the node's rows in the frame, and an exposure short enough to leave the
 stripes at least half the light's swing), with the share of those whose frequency
-is read within 1 %. The ``phone`` preset renders full-resolution 33 MP
-photographs (7008×4672, 20 µs rows, LEDs at 2–4 kHz); only ours runs on it (the
-Hough transform over radii up to 1 400 px would take minutes a frame).
+is read within 1 %, each share with its 95 % Wilson interval (a set's few dozen
+such nodes pin it down only so far: 40 of 40 is 0.91-1.0). The ``phone`` preset
+renders full-resolution 33 MP photographs (7008×4672, 20 µs rows, LEDs at 2–4 kHz);
+only ours runs on it (the Hough transform over radii up to 1 400 px would take
+minutes a frame).
 """
 
 from __future__ import annotations

@@ -285,7 +285,9 @@ class DetectorScore:
                     "wrong": self.res_wrong,
                     "unknown": self.res_unknown,
                     "accuracy": round(self.res_correct / self.resolvable, 5) if self.resolvable else None,
+                    "accuracy_ci95": _wilson(self.res_correct, self.resolvable),
                     "frequency_within_1pct": round(self.res_freq_ok / self.resolvable, 5) if self.resolvable else None,
+                    "frequency_within_1pct_ci95": _wilson(self.res_freq_ok, self.resolvable),
                 },
                 "three_periods_visible": {
                     "nodes": self.periods3,
@@ -310,6 +312,17 @@ class DetectorScore:
             "ms_per_frame_p95": _q(self.times_ms, 95, 3),
             "ms_per_frame_median_by_size": {k: _q(v, 50, 3) for k, v in sorted(self.times_by_size.items())},
         }
+
+
+def _wilson(k: int, n: int) -> list[float] | None:
+    """The 95 % Wilson interval of a share of ``k`` in ``n``: a set's few dozen
+    resolvable nodes pin a share down only that far (40 of 40 read right: 0.91-1.0)."""
+    if not n:
+        return None
+    from scipy.stats import binomtest  # only the scoring needs scipy.stats (slow to import)
+
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return [round(float(ci.low), 4), round(float(ci.high), 4)]
 
 
 def _q(values: list[float], pct: float, digits: int) -> float | None:

@@ -7,6 +7,8 @@ import cv2
 import pytest
 from django.core.management import CommandError, call_command
 
+from detection.evaluation import DetectorScore
+from detection.management.commands.evaluate_detection import Command as EvaluateCommand
 from detection.tests import frames
 
 
@@ -54,3 +56,13 @@ def test_render_then_evaluate(tmp_path):
     text = out.getvalue()
     assert '"blob"' in text and "report:" in text
     assert (tmp_path / "report.html").is_file()
+
+
+def test_evaluate_detection_s_table_shows_the_resolvable_shares_with_their_intervals():
+    score = DetectorScore("blob")
+    score.resolvable, score.res_correct, score.res_freq_ok = 40, 39, 38
+    rows = {line.split("  ")[0]: line for line in EvaluateCommand._table({"blob": score.summary()}).splitlines()}
+    assert rows["resolvable named"].endswith("0.975 of 40 [0.87-1.00]")
+    assert rows["resolvable freq within 1 %"].endswith("0.950 of 40 [0.83-0.99]")
+    empty = EvaluateCommand._table({"blob": DetectorScore("blob").summary()}).splitlines()
+    assert [line for line in empty if line.startswith("resolvable named")][0].endswith(" -")

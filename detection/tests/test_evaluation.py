@@ -1,3 +1,5 @@
+import pytest
+
 from detection.detectors.base import Detection
 from detection.evaluation import DetectorScore, box_iou, match_frame
 from detection.pipeline import FrameResult
@@ -40,3 +42,15 @@ def test_the_score_counts_identification_and_precision_recall():
     assert out["identification"]["unknown"] == 1
     assert out["precision"] == 0.75 and out["recall"] == 1.0
     assert s.failures[0]["false_alarms"][0]["bbox"] == [300, 300, 20.0, 20.0]
+
+
+@pytest.mark.parametrize(
+    ("ok", "n", "low", "high"), [(40, 40, 0.9124, 1.0), (39, 40, 0.8712, 0.9956), (0, 5, 0.0, 0.4345)]
+)
+def test_the_resolvable_shares_carry_their_95_percent_wilson_interval(ok, n, low, high):
+    s = DetectorScore("x")
+    s.resolvable, s.res_correct, s.res_freq_ok = n, ok, ok
+    resolved = s.summary()["identification"]["resolvable"]
+    assert resolved["accuracy_ci95"] == pytest.approx([low, high], abs=1e-4)
+    assert resolved["frequency_within_1pct_ci95"] == pytest.approx([low, high], abs=1e-4)
+    assert DetectorScore("y").summary()["identification"]["resolvable"]["accuracy_ci95"] is None

@@ -42,6 +42,11 @@ class Command(BaseCommand):
             ("F1", lambda s: f"{s['f1']:.4f}"),
             ("TP / FP / FN", lambda s: f"{s['tp']}/{s['fp']}/{s['fn']}"),
             ("id correct/wrong/unknown", lambda s: "{correct}/{wrong}/{unknown}".format(**s["identification"])),
+            ("resolvable named", lambda s: _share(s["identification"]["resolvable"], "accuracy")),
+            (
+                "resolvable freq within 1 %",
+                lambda s: _share(s["identification"]["resolvable"], "frequency_within_1pct"),
+            ),
             (
                 "position err median/p95 m",
                 lambda s: f"{s['localisation']['position_error_m_median']}/{s['localisation']['position_error_m_p95']}",
@@ -53,7 +58,15 @@ class Command(BaseCommand):
             ("ms/frame median", lambda s: f"{s['ms_per_frame_median']}"),
         ]
         width = max(len(r[0]) for r in rows) + 2
-        lines = [" " * width + "".join(f"{n:>22}" for n in names)]
+        lines = [" " * width + "".join(f"{n:>26}" for n in names)]
         for label, fmt in rows:
-            lines.append(label.ljust(width) + "".join(f"{fmt(summaries[n]):>22}" for n in names))
+            lines.append(label.ljust(width) + "".join(f"{fmt(summaries[n]):>26}" for n in names))
         return "\n".join(lines)
+
+
+def _share(resolvable: dict, key: str) -> str:
+    """A share of the resolvable nodes, their count and its 95 % interval."""
+    if resolvable[key] is None:
+        return "-"
+    low, high = resolvable[f"{key}_ci95"]
+    return f"{resolvable[key]:.3f} of {resolvable['nodes']} [{low:.2f}-{high:.2f}]"
