@@ -10,9 +10,9 @@ fingerprint, identify, localise) with OpenCV on one thread. Time per frame is th
 best of three runs of the same frame, the detectors interleaved frame by frame, so
 both see the same machine load; the median of the first runs alone, a frame as it
 comes (slower, by a third to twice as much depending on the machine: the repeats
-find their data in the CPU's caches), is printed and checked beside it. The thesis's figures (Table 6.2: recall 98.2 %,
-precision 96.6 %, F1 0.974, 18.4 ms a frame) are printed beside ours with the
-targets of issue 5.
+find their data in the CPU's caches), is printed and checked beside it. The
+thesis's figures (Table 6.2: recall 98.2 %, precision 96.6 %, F1 0.974, 18.4 ms a
+frame) are printed beside ours with the targets of issue 5.
 
 Identification is also scored on the nodes whose stripes the frame *resolves*
 (:func:`detection.evaluation.stripes_resolved`: at least three stripe periods

@@ -49,6 +49,7 @@ import numpy as np
 from detection.camera import Camera
 from detection.detectors.base import Detection, LazyGray
 from detection.fingerprint_kernels import (
+    WHOLE_SENSOR,
     chord_means,
     chord_means_colour,
     duty_and_squareness,
@@ -142,7 +143,6 @@ BLOOM_FIT_DUTIES = np.array([0.3, 0.7])
 BLOOM_FIT_LEVELS = np.array([3.0, 8.0])  # times full scale: from 3 alone, a node 6.4 times over stuck in a wrong basin
 BLOOM_FIT_FIRST_STEPS = 8
 BLOOM_FIT_STEPS = 30
-WHOLE_SENSOR = (-(1 << 30), 1 << 30)  # profile rows: a node the frame's edge does not cut
 # Below full scale, with few periods in view, three harmonics do not draw a pulse
 # train's corners either, and read its period up to 1 % off; the exposure-window mean
 # of a pulse train times a quadratic envelope (the optics blur the disk, not the

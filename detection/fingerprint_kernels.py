@@ -338,6 +338,7 @@ def warm_up(basis: np.ndarray) -> None:
 BLOOM_PARAMS = 9
 PSF_HALO = 8  # rows: 3.2 σ of the widest blur the fit allows (2.5 rows)
 BLOOM_HALO = 16  # rows: 3.2 σ of the widest bloom it allows (5 rows)
+WHOLE_SENSOR = (-(1 << 30), 1 << 30)  # profile rows: a node the frame's edge does not cut
 
 
 @njit(cache=True)
@@ -411,7 +412,7 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
 
 
 @njit(cache=True)
-def bloom_work(n, sensor_first=-(1 << 30), sensor_end=1 << 30):
+def bloom_work(n, sensor_first=WHOLE_SENSOR[0], sensor_end=WHOLE_SENSOR[1]):
     """:func:`bloom_model`'s work arrays for a profile of ``n`` rows: the source and
     blurred rows, the two blurs' taps (their σ slot -1: none computed yet), and the
     sensor's rows (profile rows ``sensor_first`` … ``sensor_end``; all, by default)."""

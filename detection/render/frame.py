@@ -287,11 +287,11 @@ def _recorded_contrast(
     and one dip is no stripe pattern a frame resolves."""
     sig = np.asarray(row_signal, dtype=np.float32).reshape(-1, 1)
     excess = np.maximum(sig - 255.0, 0.0)
-    # Its ends are mirrored, unlike the sensor's edge in _sensor: the resolvable rule
-    # was set with ends that bloom like the rows inside (with no charge beyond them,
-    # 14 hard sets counted 671 resolvable nodes instead of 621, half the new ones unread).
     if optics.bloom > 0 and float(excess.max()) > 0:
-        sig = sig + optics.bloom * cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5)
+        # Its ends are mirrored, unlike the sensor's edge in _sensor: the resolvable rule
+        # was set with ends that bloom like the rows inside (with no charge beyond them,
+        # 14 hard sets counted 671 resolvable nodes instead of 621, half the new ones unread).
+        sig = sig + optics.bloom * _bloom_spill(excess, cv2.BORDER_REFLECT_101)
     sig = np.clip(sig, 0.0, 255.0)
     if wave.kind == "sin":
         lo, hi = wave.offset - abs(wave.amplitude), wave.offset + abs(wave.amplitude)
@@ -332,8 +332,12 @@ def _sensor(signal: np.ndarray, optics: Optics, rng: np.random.Generator) -> np.
     full_well = 255.0
     excess = np.maximum(noisy - full_well, 0.0)
     if optics.bloom > 0 and float(excess.max()) > 0:
-        # Excess charge leaks mostly along the column (CMOS blooming) and a little sideways.
         # Beyond the sensor's edge there are no pixels, and no charge to spill from them.
-        spill = cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5, borderType=cv2.BORDER_CONSTANT)
-        noisy = noisy + optics.bloom * spill
+        noisy = noisy + optics.bloom * _bloom_spill(excess, cv2.BORDER_CONSTANT)
     return np.clip(noisy, 0.0, 255.0)
+
+
+def _bloom_spill(excess: np.ndarray, border: int) -> np.ndarray:
+    """Excess charge spread to the neighbours: mostly along the column (CMOS
+    blooming), a little sideways; ``border``: what lies beyond the array's edge."""
+    return cv2.GaussianBlur(excess, (0, 0), sigmaX=1.0, sigmaY=2.5, borderType=border)

@@ -11,6 +11,7 @@ import numpy as np
 
 from detection.detectors.circles import Fit
 from detection.fingerprint import _baseline as baseline
+from detection.fingerprint_kernels import WHOLE_SENSOR
 
 SQRT_2PI = math.sqrt(2.0 * math.pi)
 
@@ -410,7 +411,7 @@ def closed_mask_reference(excess: np.ndarray, delta: float, rows: int) -> np.nda
 
 
 def bloom_model_reference(
-    p: np.ndarray, n: int, exposure: float, full: float, centre: float, radius: float, sensor=(-(1 << 30), 1 << 30)
+    p: np.ndarray, n: int, exposure: float, full: float, centre: float, radius: float, sensor=WHOLE_SENSOR
 ):
     """:func:`detection.fingerprint_kernels.bloom_model` by whole-array convolutions."""
     period, phase, on, level, floor, share, bloom_sigma, falloff, blur = p
