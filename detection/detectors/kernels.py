@@ -729,6 +729,7 @@ def warm_up() -> None:
     own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)
     share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)
     points = np.zeros(3)
+    fit_circles_grouped(points, points, np.zeros(3, np.intp), 1, 1)  # also called alone (circles.fit_circles)
     ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
     share_on_rectangle(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
     rectangle_and_circle_rms(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0)

@@ -1,6 +1,10 @@
 import json
 import math
+import subprocess
+import sys
+import textwrap
 import time
+from pathlib import Path
 
 from detection import pipeline
 from detection.camera import Pose, wrap_angle
@@ -13,6 +17,7 @@ NODES = [
     frames.NodeLight("C", 0.00, 0.20, "sin", 5000.0, 0.5),
 ]
 POSE = Pose(0.03, -0.02, 0.4)
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def rendered():
@@ -85,3 +90,27 @@ def test_compiling_the_kernels_is_no_frames_time(monkeypatch):
         pipeline.warm_up_kernels.cache_clear()  # the next test warms the real kernels
     assert calls == [1]  # once per process
     assert first.elapsed_ms < 250.0 and second.elapsed_ms < 250.0
+
+
+def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
+    # In a fresh process (another test may have compiled them already): after the
+    # warm-up, the kernels the Python code calls itself find their compiled version.
+    script = textwrap.dedent(
+        """
+        import numpy as np
+        from numba.core.registry import CPUDispatcher
+        from detection import fingerprint_kernels, pipeline
+        from detection.detectors import circles, kernels
+        from detection.tests.test_pipeline import NODES, rendered
+        pipeline.warm_up_kernels()
+        every = [v for m in (kernels, fingerprint_kernels) for v in vars(m).values() if isinstance(v, CPUDispatcher)]
+        before = [len(d.signatures) for d in every]
+        circles.fit_circles(np.array([0.0, 4.0, 2.0]), np.array([2.0, 2.0, 0.0]), np.zeros(3, np.intp), 1)
+        image, cam, _ = rendered()
+        pipeline.process_frame(image, cam, NODES)
+        print([d.py_func.__name__ for d, n in zip(every, before) if len(d.signatures) != n])
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
