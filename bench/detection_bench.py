@@ -30,18 +30,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
-from detection.evaluation import DetectorScore, frame_inputs  # noqa: E402
+from detection.evaluation import evaluate  # noqa: E402
 from detection.imageio import decode_image  # noqa: E402
-from detection.pipeline import detector_named, process_frame  # noqa: E402
 from detection.progress import ProgressBar  # noqa: E402
 from detection.render.dataset import frame_record, frame_specs, render_spec  # noqa: E402
 
@@ -64,31 +64,16 @@ def fresh_seed() -> int:
 
 
 def run_preset(preset: str, seed: int, frames: int, detectors: list[str], repeats: int) -> dict:
-    scores = {name: DetectorScore(name) for name in detectors}
-    first_runs: dict[str, dict[str, list[float]]] = {name: {} for name in detectors}
-    instances = {name: detector_named(name) for name in detectors}
-    bar = ProgressBar(frames, f"{preset:>6}")
+    scores = evaluate(rendered_frames(preset, seed, frames), detectors, ProgressBar(frames, f"{preset:>6}"), repeats)
+    return {name: s.summary() for name, s in scores.items()}
+
+
+def rendered_frames(preset: str, seed: int, frames: int) -> Iterator[tuple[str, np.ndarray, dict]]:
+    """The preset's frames, rendered in memory, encoded and decoded as their files would be."""
     for i, (spec, rng) in enumerate(frame_specs(preset, seed, frames)):
         rendered = render_spec(spec, rng)
         image = decode_image(rendered.encoded, f"{preset}-{i}")
-        record = frame_record(spec, rendered, f"{i:06d}{rendered.extension}")
-        camera, nodes = frame_inputs(record)
-        for name in detectors:
-            best = None
-            for _ in range(repeats):
-                result = process_frame(image, camera, nodes, instances[name])
-                if best is None:
-                    first_runs[name].setdefault(f"{result.width}x{result.height}", []).append(result.elapsed_ms)
-                if best is None or result.elapsed_ms < best.elapsed_ms:
-                    best = result
-            scores[name].add(best, record, f"{preset}-{seed}-{i}")
-        bar(i + 1)
-    summaries = {name: s.summary() for name, s in scores.items()}
-    for name, by_size in first_runs.items():
-        summaries[name]["ms_per_frame_median_first_run_by_size"] = {
-            size: round(statistics.median(times), 3) for size, times in by_size.items()
-        }
-    return summaries
+        yield f"{preset}-{seed}-{i}", image, frame_record(spec, rendered, f"{i:06d}{rendered.extension}")
 
 
 def speed_ratios(results: dict) -> dict:

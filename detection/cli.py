@@ -94,8 +94,11 @@ def evaluate_directory(
     detectors: Sequence[str] | None = None,
     report_path: str | None = None,
     stream: TextIO | None = None,
+    repeats: int = 1,
 ) -> tuple[dict, Path]:
-    """Evaluate detectors on a dataset; returns the summaries and the report's path."""
+    """Evaluate detectors on a dataset (each frame run ``repeats`` times, the fastest
+    timed: :func:`~detection.evaluation.evaluate`); returns the summaries and the
+    report's path."""
     names = list(detectors or available())
     for name in names:
         check_detector(name)
@@ -113,7 +116,7 @@ def evaluate_directory(
                 raise InputError(str(exc)) from None
 
     bar = ProgressBar(len(frames), "evaluate", stream)
-    scores = evaluate(inputs(), names, progress=bar)
+    scores = evaluate(inputs(), names, progress=bar, repeats=repeats)
     report = Path(report_path) if report_path else Path(directory) / "report.html"
     write_report(
         report,

@@ -191,9 +191,12 @@ class DetectorScore:
     yaw_errors: list[float] = field(default_factory=list)
     times_ms: list[float] = field(default_factory=list)
     times_by_size: dict[str, list[float]] = field(default_factory=dict)
+    first_times_by_size: dict[str, list[float]] = field(default_factory=dict)  # a frame's first run alone
     failures: list[dict] = field(default_factory=list)
 
-    def add(self, result: FrameResult, record: dict, frame_id: str) -> None:
+    def add(self, result: FrameResult, record: dict, frame_id: str, first_run_ms: float | None = None) -> None:
+        """Score one frame's result; ``first_run_ms``: the time of its first run, when
+        ``result`` is the fastest of several."""
         match = match_frame(result.detections, record["objects"])
         self.frames += 1
         self.tp += len(match.tp)
@@ -201,7 +204,10 @@ class DetectorScore:
         self.fn += len(match.fn)
         self.ignored += match.ignored
         self.times_ms.append(result.elapsed_ms)
-        self.times_by_size.setdefault(f"{result.width}x{result.height}", []).append(result.elapsed_ms)
+        size = f"{result.width}x{result.height}"
+        self.times_by_size.setdefault(size, []).append(result.elapsed_ms)
+        first = result.elapsed_ms if first_run_ms is None else first_run_ms
+        self.first_times_by_size.setdefault(size, []).append(first)
         camera, height = record.get("camera"), record.get("height")
         for d, o in match.tp:
             if d.node is None:
@@ -311,6 +317,9 @@ class DetectorScore:
             "ms_per_frame_median": _q(self.times_ms, 50, 3),
             "ms_per_frame_p95": _q(self.times_ms, 95, 3),
             "ms_per_frame_median_by_size": {k: _q(v, 50, 3) for k, v in sorted(self.times_by_size.items())},
+            "ms_per_frame_median_first_run_by_size": {
+                k: _q(v, 50, 3) for k, v in sorted(self.first_times_by_size.items())
+            },
         }
 
 
@@ -338,15 +347,24 @@ def evaluate(
     frames: Iterable[tuple[str, np.ndarray, dict]],
     detectors: list[str],
     progress: Callable[[int], None] | None = None,
+    repeats: int = 1,
 ) -> dict[str, DetectorScore]:
-    """Run each detector's full pipeline on ``(frame_id, image, record)`` triples."""
+    """Run each detector's full pipeline on ``(frame_id, image, record)`` triples,
+    ``repeats`` times a frame, the detectors interleaved frame by frame (so both see
+    the same machine load). The fastest run is timed, as timeit does against the
+    machine's noise; the first, a frame as it comes (its data and the path it takes
+    through the code new to the CPU's caches and branch predictors), is kept beside it.
+    """
+    if repeats < 1:
+        raise ValueError("repeats must be at least 1")
     scores = {name: DetectorScore(name) for name in detectors}
     instances = {name: detector_named(name) for name in detectors}
     for i, (frame_id, image, record) in enumerate(frames):
         camera, nodes = frame_inputs(record)
         for name in detectors:
-            result = process_frame(image, camera, nodes, instances[name])
-            scores[name].add(result, record, frame_id)
+            runs = [process_frame(image, camera, nodes, instances[name]) for _ in range(repeats)]
+            best = min(runs, key=lambda r: r.elapsed_ms)  # the same result each run: only the time differs
+            scores[name].add(best, record, frame_id, first_run_ms=runs[0].elapsed_ms)
         if progress:
             progress(i + 1)
     return scores

@@ -74,6 +74,18 @@ def write_report(
         ("frames with a pose", [sums[n]["localisation"]["frames_with_pose"] for n in names]),
         ("ms per frame (median)", [sums[n]["ms_per_frame_median"] for n in names]),
     ]
+    sizes = sorted({size for n in names for size in sums[n]["ms_per_frame_median_by_size"]})
+    rows += [
+        (
+            f"ms per {size} frame (median: fastest run / first run)",
+            [
+                f"{sums[n]['ms_per_frame_median_by_size'].get(size, '-')}"
+                f" / {sums[n]['ms_per_frame_median_first_run_by_size'].get(size, '-')}"
+                for n in names
+            ],
+        )
+        for size in sizes
+    ]
     parts = [
         "<!doctype html><meta charset=utf-8>",
         f"<title>{html.escape(title)}</title>",

@@ -64,6 +64,11 @@ def test_a_dataset_is_rendered_and_evaluated_with_a_report(tmp_path):
     assert summaries["blob"]["frames"] == 6 and summaries["blob"]["ground_truth"] > 0
     page = report.read_text()
     assert "blob: Misses" in page and "cht: False alarms" in page and "<table>" in page
+    best, first = (
+        summaries["blob"][k]["640x480"]
+        for k in ("ms_per_frame_median_by_size", "ms_per_frame_median_first_run_by_size")
+    )
+    assert f"<th>ms per 640x480 frame (median: fastest run / first run)</th><td>{best} / {first}</td>" in page
 
 
 def test_evaluation_refuses_a_directory_without_a_dataset(tmp_path):

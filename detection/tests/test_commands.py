@@ -56,6 +56,16 @@ def test_render_then_evaluate(tmp_path):
     text = out.getvalue()
     assert '"blob"' in text and "report:" in text
     assert (tmp_path / "report.html").is_file()
+    # The table shows each frame size's median, best of the runs and first run alone.
+    out = io.StringIO()
+    call_command("evaluate_detection", str(tmp_path), "--repeats", "2", stdout=out, stderr=io.StringIO())
+    summaries = json.loads(text[: text.rindex("report:")])
+    sizes = summaries["blob"]["ms_per_frame_median_by_size"]
+    for size in sizes:
+        (row,) = [line for line in out.getvalue().splitlines() if line.startswith(f"  {size} best / first run")]
+        assert row.count(" / ") == 3  # blob's and cht's pair
+    with pytest.raises(CommandError, match="--repeats must be at least 1"):
+        call_command("evaluate_detection", str(tmp_path), "--repeats", "0", stdout=io.StringIO())
 
 
 def test_evaluate_detection_s_table_shows_the_resolvable_shares_with_their_intervals():

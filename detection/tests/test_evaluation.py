@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from detection.detectors.base import Detection
@@ -54,3 +55,30 @@ def test_the_resolvable_shares_carry_their_95_percent_wilson_interval(ok, n, low
     assert resolved["accuracy_ci95"] == pytest.approx([low, high], abs=1e-4)
     assert resolved["frequency_within_1pct_ci95"] == pytest.approx([low, high], abs=1e-4)
     assert DetectorScore("y").summary()["identification"]["resolvable"]["accuracy_ci95"] is None
+
+
+def test_each_frame_runs_repeats_times_the_fastest_timed_and_the_first_kept(monkeypatch):
+    from detection import evaluation
+    from detection.render.dataset import frame_record, frame_specs, render_spec
+
+    runs = []
+
+    def timed(*args):  # the real pipeline, its times noted
+        result = real(*args)
+        runs.append(result.elapsed_ms)
+        return result
+
+    real = evaluation.process_frame
+    monkeypatch.setattr(evaluation, "process_frame", timed)
+    frames = []
+    for i, (spec, rng) in enumerate(frame_specs("thesis", 21, 4)):
+        rendered = render_spec(spec, rng)
+        frames.append((f"f{i}", rendered.image, frame_record(spec, rendered, f"{i}.png")))
+    out = evaluation.evaluate(frames, ["blob"], repeats=3)["blob"].summary()
+    assert len(runs) == 12
+    by_frame = [runs[k : k + 3] for k in range(0, 12, 3)]
+    median = lambda values: float(np.percentile(values, 50))  # noqa: E731
+    assert out["ms_per_frame_median_by_size"]["640x480"] == round(median([min(r) for r in by_frame]), 3)
+    assert out["ms_per_frame_median_first_run_by_size"]["640x480"] == round(median([r[0] for r in by_frame]), 3)
+    with pytest.raises(ValueError, match="at least 1"):
+        evaluation.evaluate(frames, ["blob"], repeats=0)

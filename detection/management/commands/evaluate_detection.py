@@ -19,11 +19,19 @@ class Command(BaseCommand):
         )
         parser.add_argument("--report", default=None, help="HTML report path (default DIR/report.html)")
         parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+        parser.add_argument(
+            "--repeats",
+            type=int,
+            default=3,
+            help="runs of each frame: the fastest is timed, the first shown beside it (default 3)",
+        )
 
     def handle(self, *args, **options):
+        if options["repeats"] < 1:
+            raise CommandError("--repeats must be at least 1")
         try:
             summaries, report = evaluate_directory(
-                options["directory"], options["detectors"], options["report"], self.stderr
+                options["directory"], options["detectors"], options["report"], self.stderr, options["repeats"]
             )
         except (InputError, OSError) as exc:
             raise CommandError(str(exc)) from None
@@ -57,11 +65,22 @@ class Command(BaseCommand):
             ),
             ("ms/frame median", lambda s: f"{s['ms_per_frame_median']}"),
         ]
+        # The speed targets are per frame size: each size's median, and its first runs'.
+        sizes = sorted({size for s in summaries.values() for size in s["ms_per_frame_median_by_size"]})
+        rows += [(f"  {size} best / first run", _times(size)) for size in sizes]
         width = max(len(r[0]) for r in rows) + 2
         lines = [" " * width + "".join(f"{n:>26}" for n in names)]
         for label, fmt in rows:
             lines.append(label.ljust(width) + "".join(f"{fmt(summaries[n]):>26}" for n in names))
         return "\n".join(lines)
+
+
+def _times(size: str):
+    def fmt(s: dict) -> str:
+        best, first = s["ms_per_frame_median_by_size"], s["ms_per_frame_median_first_run_by_size"]
+        return f"{best[size]} / {first[size]}" if size in best else "-"
+
+    return fmt
 
 
 def _share(resolvable: dict, key: str) -> str:
