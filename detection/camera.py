@@ -82,13 +82,24 @@ def _scale(camera: Camera) -> float:
 
 def project(camera: Camera, pose: Pose, X, Y) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates (u, v) of ceiling points (X, Y) — DESIGN.md's formula."""
-    k = _scale(camera)
     dx = np.asarray(X, dtype=float) - pose.x
     dy = np.asarray(Y, dtype=float) - pose.y
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    u = camera.cx + k * (c * dx + s * dy)
-    v = camera.cy + k * (-s * dx + c * dy)
-    return u, v
+    return _offsets_to_pixels(camera, dx, dy, math.cos(pose.yaw), math.sin(pose.yaw))
+
+
+def project_from_poses(camera: Camera, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, X, Y):
+    """:func:`project` from many poses at once (arrays ``x``, ``y``, ``yaw`` of P
+    poses): ``u``, ``v`` of shape (P, number of points)."""
+    dx = np.asarray(X, dtype=float)[None, :] - x[:, None]
+    dy = np.asarray(Y, dtype=float)[None, :] - y[:, None]
+    return _offsets_to_pixels(camera, dx, dy, np.cos(yaw)[:, None], np.sin(yaw)[:, None])
+
+
+def _offsets_to_pixels(camera: Camera, dx, dy, c, s) -> tuple[np.ndarray, np.ndarray]:
+    """Ceiling offsets from the camera (world axes) turned by −yaw (cosine ``c``,
+    sine ``s``) and scaled to pixels from the principal point."""
+    k = _scale(camera)
+    return camera.cx + k * (c * dx + s * dy), camera.cy + k * (-s * dx + c * dy)
 
 
 def pixel_offsets_m(camera: Camera, u, v) -> np.ndarray:

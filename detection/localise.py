@@ -11,13 +11,13 @@ voted out; with exactly two the pair must at least agree on its length.
 
 from __future__ import annotations
 
-import itertools
 import math
+import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from detection.camera import Camera, Pose, pixel_offsets_m, project
+from detection.camera import Camera, Pose, pixel_offsets_m, project, project_from_poses
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
 
@@ -54,6 +54,20 @@ def rigid_fit(offsets: np.ndarray, world: np.ndarray) -> Pose:
     return Pose(float(t[0]), float(t[1]), yaw)
 
 
+def _pair_poses(offsets: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pose (x, y, yaw arrays) each pair of nodes gives, in the order of
+    ``itertools.combinations``: :func:`rigid_fit` of two points in closed form, the
+    turn from the pair's camera-frame vector onto its world vector, then the shift
+    that lays the pair's midpoints over each other; all pairs in a few array calls
+    (a loop over pairs, one fit each, cost more than the rest of the localisation)."""
+    i, j = np.triu_indices(len(world), 1)
+    dq, dw = offsets[j] - offsets[i], world[j] - world[i]
+    yaw = np.arctan2(dq[:, 0] * dw[:, 1] - dq[:, 1] * dw[:, 0], dq[:, 0] * dw[:, 0] + dq[:, 1] * dw[:, 1])
+    c, s = np.cos(yaw), np.sin(yaw)
+    mq, mw = 0.5 * (offsets[i] + offsets[j]), 0.5 * (world[i] + world[j])
+    return mw[:, 0] - (c * mq[:, 0] - s * mq[:, 1]), mw[:, 1] - (s * mq[:, 0] + c * mq[:, 1]), yaw
+
+
 def _errors(camera: Camera, pose: Pose, world: np.ndarray, pixels: np.ndarray) -> np.ndarray:
     u, v = project(camera, pose, world[:, 0], world[:, 1])
     return np.hypot(u - pixels[:, 0], v - pixels[:, 1])
@@ -81,20 +95,17 @@ def localise(
     world = np.array([[by_name[d.node].x, by_name[d.node].y] for d in used])
     pixels = np.array([[d.cx, d.cy] for d in used])
     offsets = pixel_offsets_m(camera, pixels[:, 0], pixels[:, 1])
-    radius = float(np.median([d.radius for d in used]))
+    radius = statistics.median(d.radius for d in used)
     tol = inlier_px if inlier_px is not None else max(4.0, 0.35 * radius)
 
-    best: tuple[int, float, Pose] | None = None
-    for i, j in itertools.combinations(range(len(used)), 2):
-        pose = rigid_fit(offsets[[i, j]], world[[i, j]])
-        err = _errors(camera, pose, world, pixels)
-        inl = err < tol
-        key = (int(inl.sum()), -float(np.sum(np.minimum(err, tol))))
-        if best is None or key > (best[0], best[1]):
-            best = (key[0], key[1], pose)
-    assert best is not None
-    pose = best[2]
-    inl = _errors(camera, pose, world, pixels) < tol
+    # Every pair's pose, and how many nodes each puts within ``tol`` of where they are
+    # seen: the most wins, then the least error (clipped at ``tol``), then the first pair.
+    x, y, yaw = _pair_poses(offsets, world)
+    u, v = project_from_poses(camera, x, y, yaw, world[:, 0], world[:, 1])
+    err = np.hypot(u - pixels[:, 0], v - pixels[:, 1])
+    best = int(np.lexsort((np.minimum(err, tol).sum(axis=1), -(err < tol).sum(axis=1)))[0])
+    pose = Pose(float(x[best]), float(y[best]), float(yaw[best]))
+    inl = err[best] < tol
     if inl.sum() < 2:
         return None  # two nodes that disagree: one of them is wrong, and nothing says which
     pose = rigid_fit(offsets[inl], world[inl])
