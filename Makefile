@@ -49,6 +49,7 @@ lint: install-dev ## Check style with ruff
 bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
 	@if [ -f bench/api_bench.py ]; then $(PY) bench/api_bench.py; fi
 	$(PY) bench/delivery_bench.py
+	$(PY) bench/detection_bench.py
 
 clean: ## Remove the virtual environment, the local database and build output
 	rm -rf $(VENV) var firmware/build

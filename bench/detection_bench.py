@@ -56,6 +56,11 @@ TARGET_WRONG_SHARE = 0.005
 TARGET_FREQ_WITHIN_1PCT = 0.98
 TARGET_MS = {"640x480": 0.5, "1280x720": 1.5, "7008x4672": 100.0}
 TARGET_SPEEDUP = 3.0
+# Frames a preset. A hard frame resolves the stripes of about one node in nine, and
+# the shares of those nodes are targets near 98 %: 400 frames gave some 45 such
+# nodes, where one miss costs two points and a set read right 99 times in 100
+# failed the check about half the time. 1 600 give some 180 (95 % interval ±2 %).
+FRAMES = 1600
 
 
 def fresh_seed() -> int:
@@ -134,7 +139,7 @@ def verdicts(results: dict) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="60 frames a preset instead of 400")
+    parser.add_argument("--quick", action="store_true", help=f"60 frames a preset instead of {FRAMES}")
     parser.add_argument("--frames", type=int, default=None, help="frames per preset")
     parser.add_argument("--seed", type=int, default=None, help="default: a fresh one, printed")
     parser.add_argument("--presets", default="thesis,hard,phone")
@@ -145,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
 
     cv2.setNumThreads(1)
     seed = args.seed if args.seed is not None else fresh_seed()
-    frames = args.frames or (60 if args.quick else 400)
+    frames = args.frames or (60 if args.quick else FRAMES)
     detectors = [d.strip() for d in args.detectors.split(",") if d.strip()]
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
     print(f"seed {seed}, {frames} frames per preset", file=sys.stderr)
