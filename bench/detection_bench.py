@@ -5,7 +5,7 @@ synthetic frames of the presets; prints its figures as JSON.
 
 Frames are rendered in memory from a seed that is printed (by default a new one
 every run, never one of the seeds the detectors were tuned on: 1–13), encoded and
-decoded as the files would be, then run through the whole pipeline (detect,
+decoded as the files would be (to gray, as the platform decodes them), then run through the whole pipeline (detect,
 fingerprint, identify, localise) with OpenCV on one thread. Time per frame is the
 best of three runs of the same frame, the detectors interleaved frame by frame, so
 both see the same machine load; the median of the first runs alone, a frame as it
@@ -77,7 +77,7 @@ def rendered_frames(preset: str, seed: int, frames: int) -> Iterator[tuple[str, 
     """The preset's frames, rendered in memory, encoded and decoded as their files would be."""
     for i, (spec, rng) in enumerate(frame_specs(preset, seed, frames)):
         rendered = render_spec(spec, rng)
-        image = decode_image(rendered.encoded, f"{preset}-{i}")
+        image = decode_image(rendered.encoded, f"{preset}-{i}", gray=True)
         yield f"{preset}-{seed}-{i}", image, frame_record(spec, rendered, f"{i:06d}{rendered.extension}")
 
 

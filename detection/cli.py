@@ -66,7 +66,7 @@ def detect_images(
     failures: list[str] = []
     for path in images:
         try:
-            image = load_image(path)
+            image = load_image(path, gray=True)  # the pipeline reads gray levels only
         except ImageError as exc:
             failures.append(str(exc))
             continue
@@ -111,7 +111,7 @@ def evaluate_directory(
     def inputs():
         for f in frames:
             try:
-                yield str(f.path), load_image(f.path), f.record
+                yield str(f.path), load_image(f.path, gray=True), f.record
             except ImageError as exc:
                 raise InputError(str(exc)) from None
 

@@ -4,6 +4,11 @@ OpenCV decodes (``cv2.imdecode`` on the bytes, ``None`` means it could not); Pil
 only reads the header first, so an absurd size is refused before any pixel is
 allocated; a JPEG or PNG that stops before its end marker is refused as truncated
 (libjpeg would otherwise hand back a half-grey frame with only a warning).
+
+The pipeline reads gray levels only, so its callers ask for ``gray``: a JPEG then
+decodes to its own luma plane (libjpeg skips the chroma and the colour
+conversion, the same weights OpenCV's BGR→gray applies), in half the time of a
+colour decode, and the frame it hands over is a third the size.
 """
 
 from __future__ import annotations
@@ -32,8 +37,9 @@ def _check_complete(data: bytes, fmt: str, name: str) -> None:
         raise ImageError(f"{name}: truncated PNG (no IEND chunk)")
 
 
-def decode_image(data: bytes, name: str = "image") -> np.ndarray:
-    """Decode image bytes to a uint8 BGR or gray array, refusing bad or absurd input."""
+def decode_image(data: bytes, name: str = "image", gray: bool = False) -> np.ndarray:
+    """Decode image bytes to a uint8 BGR or gray array (always gray with ``gray``),
+    refusing bad or absurd input."""
     if not data:
         raise ImageError(f"{name}: empty file")
     if len(data) > MAX_FILE_BYTES:
@@ -51,7 +57,8 @@ def decode_image(data: bytes, name: str = "image") -> np.ndarray:
     if width > MAX_SIDE or height > MAX_SIDE or width * height > MAX_PIXELS:
         raise ImageError(f"{name}: {width}×{height} is larger than this pipeline accepts")
     _check_complete(data, fmt, name)
-    array = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    flags = cv2.IMREAD_GRAYSCALE | cv2.IMREAD_ANYDEPTH if gray else cv2.IMREAD_UNCHANGED
+    array = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)
     if array is None:
         raise ImageError(f"{name}: could not be decoded (corrupt or unsupported {fmt or 'format'})")
     if array.dtype == np.uint16:
@@ -63,7 +70,7 @@ def decode_image(data: bytes, name: str = "image") -> np.ndarray:
     return array
 
 
-def load_image(path: str | Path) -> np.ndarray:
+def load_image(path: str | Path, gray: bool = False) -> np.ndarray:
     """Read and decode an image file (see :func:`decode_image`)."""
     p = Path(path)
     if not p.exists():
@@ -76,4 +83,4 @@ def load_image(path: str | Path) -> np.ndarray:
         data = p.read_bytes()
     except OSError as exc:
         raise ImageError(f"{p}: cannot be read ({exc.strerror or exc})") from None
-    return decode_image(data, str(p))
+    return decode_image(data, str(p), gray)

@@ -45,9 +45,10 @@ class RobotFrame:
     focal_px: float
 
     def image(self) -> np.ndarray:
-        """The decoded pixels (validated: see :func:`detection.imageio.decode_image`)."""
+        """The frame's gray levels, for the pipeline (validated: see
+        :func:`detection.imageio.decode_image`)."""
         try:
-            return decode_image(self.data, "robot frame")
+            return decode_image(self.data, "robot frame", gray=True)
         except ImageError as exc:
             raise RobotError(str(exc)) from None
 

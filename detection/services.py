@@ -52,7 +52,7 @@ def robot_client(robot: Robot) -> RobotClient:
 
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):
     """Keep an uploaded frame as a pending capture; refuse what is not a decodable image."""
-    decode_image(data, filename)  # raises ImageError with a message naming the file
+    decode_image(data, filename, gray=True)  # raises ImageError with a message naming the file
     capture = Capture(
         testbed=testbed,
         source=CaptureSource.UPLOAD,
@@ -131,7 +131,7 @@ def _frame_of(capture: Capture):
         Robot.objects.filter(pk=robot.pk).update(last_fetch_at=timezone.now(), last_error="")
         return image
     with capture.frame.open("rb") as handle:
-        return decode_image(handle.read(), capture.frame.name)
+        return decode_image(handle.read(), capture.frame.name, gray=True)
 
 
 def _fail(capture: Capture, reason: str) -> Capture:

@@ -27,6 +27,22 @@ def test_a_16_bit_png_becomes_8_bit():
     assert out.dtype == np.uint8 and int(out.max()) == 255
 
 
+def test_gray_decoding_gives_the_gray_of_the_colour_frame(tmp_path):
+    # A JPEG's own luma plane (no chroma, no colour conversion): the weights of
+    # OpenCV's BGR→gray, so the pipeline reads the levels a colour decode would give.
+    rng = np.random.default_rng(3)
+    img = cv2.GaussianBlur(rng.integers(0, 256, (48, 64, 3), dtype=np.uint8), (5, 5), 0)
+    for encode in (jpeg, png):
+        data = encode(img)
+        gray = decode_image(data, gray=True)
+        assert gray.shape == (48, 64) and gray.dtype == np.uint8
+        reference = cv2.cvtColor(decode_image(data), cv2.COLOR_BGR2GRAY).astype(int)
+        assert np.abs(gray.astype(int) - reference).max() <= 2
+    (tmp_path / "a.png").write_bytes(png(np.dstack([img, np.full((48, 64), 7, np.uint8)])))  # BGRA
+    assert load_image(tmp_path / "a.png", gray=True).shape == (48, 64)
+    assert decode_image(png(np.full((20, 20), 65535, np.uint16)), gray=True).max() == 255  # 16-bit: scaled too
+
+
 def test_a_missing_file_is_named(tmp_path):
     with pytest.raises(ImageError, match="no such file"):
         load_image(tmp_path / "nope.png")

@@ -24,7 +24,7 @@ def test_it_fetches_a_frame_with_its_camera_headers(robot):
     frame = robot.fetch_frame()
     assert frame.content_type == "image/jpeg"
     assert frame.row_time_us > 0 and frame.exposure_us == 100.0 and frame.focal_px > 0
-    assert frame.image().shape == (480, 640, 3)
+    assert frame.image().shape == (480, 640)  # its gray levels, for the pipeline
 
 
 def test_it_reads_and_changes_the_camera_settings(robot):
