@@ -4,15 +4,22 @@ synthetic frames of the presets; prints its figures as JSON.
     .venv/bin/python bench/detection_bench.py [--quick] [--frames N] [--seed S] [--phone-frames N]
 
 Frames are rendered in memory from a seed that is printed (by default a new one
-every run, never one of the seeds the detectors were tuned on: 1–13), encoded and
-decoded as the files would be (to gray, as the platform decodes them), then run through the whole pipeline (detect,
-fingerprint, identify, localise) with OpenCV on one thread. Time per frame is the
-best of three runs of the same frame, the detectors interleaved frame by frame, so
-both see the same machine load; the median of the first runs alone, a frame as it
-comes (slower, by a third to twice as much depending on the machine: the repeats
-find their data in the CPU's caches), is printed and checked beside it. The
-thesis's figures (Table 6.2: recall 98.2 %, precision 96.6 %, F1 0.974, 18.4 ms a
-frame) are printed beside ours with the targets of issue 5.
+every run, never one of the seeds the detectors were tuned on: 1–13), encoded, and
+decoded as their files would be (to gray, as the platform decodes them), then run
+through the whole pipeline (detect, fingerprint, identify, localise) with OpenCV on
+one thread. Accuracy, and the speed ratio, come from a pass with the detectors
+interleaved frame by frame (so both see the same machine load), each run three
+times a frame and the fastest timed, as timeit does against the machine's noise.
+
+Repeats flatter, though: a run finds the frame, and the path it took through the
+code, in the CPU's caches and branch predictors, so the fastest of three is a
+third to half faster than a frame's first run. Our detector's speed targets are
+therefore also checked on the *worker* pass: every frame decoded and run once,
+frame after frame, ours alone, as a Celery worker meets captures. (A first run in
+the interleaved pass follows the thesis's pipeline on the frame before, which a
+worker never runs: it is printed, not checked.) The thesis's figures (Table 6.2:
+recall 98.2 %, precision 96.6 %, F1 0.974, 18.4 ms a frame) are printed beside ours
+with the targets of issue 5.
 
 Identification is also scored on the nodes whose stripes the frame *resolves*
 (:func:`detection.evaluation.stripes_resolved`: at least three stripe periods
@@ -28,11 +35,13 @@ minutes a frame).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
+import statistics
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -40,8 +49,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from detection.evaluation import evaluate  # noqa: E402
+from detection.evaluation import evaluate, frame_inputs  # noqa: E402
 from detection.imageio import decode_image  # noqa: E402
+from detection.pipeline import detector_named, process_frame  # noqa: E402
 from detection.progress import ProgressBar  # noqa: E402
 from detection.render.dataset import frame_record, frame_specs, render_spec  # noqa: E402
 
@@ -61,6 +71,7 @@ TARGET_SPEEDUP = 3.0
 # nodes, where one miss costs two points and a set read right 99 times in 100
 # failed the check about half the time. 1 600 give some 180 (95 % interval ±2 %).
 FRAMES = 1600
+RENDER_AHEAD = 50  # frames rendered before they are run
 
 
 def fresh_seed() -> int:
@@ -69,16 +80,42 @@ def fresh_seed() -> int:
 
 
 def run_preset(preset: str, seed: int, frames: int, detectors: list[str], repeats: int) -> dict:
-    scores = evaluate(rendered_frames(preset, seed, frames), detectors, ProgressBar(frames, f"{preset:>6}"), repeats)
-    return {name: s.summary() for name, s in scores.items()}
+    worker: dict[str, list[float]] = {}  # our single runs by frame size, frame after frame
+    ours = detector_named("blob") if "blob" in detectors else None
+
+    def worker_pass(encoded: list[tuple[int, bytes, dict]]) -> None:
+        for i, data, record in encoded:
+            camera, nodes = frame_inputs(record)
+            result = process_frame(decode_image(data, f"{preset}-{i}", gray=True), camera, nodes, ours)
+            worker.setdefault(f"{result.width}x{result.height}", []).append(result.elapsed_ms)
+
+    rendered = rendered_frames(preset, seed, frames, worker_pass if ours else None)
+    scores = evaluate(rendered, detectors, ProgressBar(frames, f"{preset:>6}"), repeats)
+    summaries = {name: s.summary() for name, s in scores.items()}
+    if ours:
+        summaries["blob"]["ms_per_frame_median_worker_by_size"] = {
+            size: round(statistics.median(times), 3) for size, times in sorted(worker.items())
+        }
+    return summaries
 
 
-def rendered_frames(preset: str, seed: int, frames: int) -> Iterator[tuple[str, np.ndarray, dict]]:
-    """The preset's frames, rendered in memory, encoded and decoded as their files would be."""
-    for i, (spec, rng) in enumerate(frame_specs(preset, seed, frames)):
-        rendered = render_spec(spec, rng)
-        image = decode_image(rendered.encoded, f"{preset}-{i}", gray=True)
-        yield f"{preset}-{seed}-{i}", image, frame_record(spec, rendered, f"{i:06d}{rendered.extension}")
+def rendered_frames(
+    preset: str, seed: int, frames: int, after_batch: Callable[[list], None] | None = None
+) -> Iterator[tuple[str, np.ndarray, dict]]:
+    """The preset's frames, rendered and encoded RENDER_AHEAD at a time, each then
+    decoded just before the pipeline runs on it, as a worker decodes a capture (a
+    renderer churning the caches in between would slow every first run); then
+    ``after_batch`` gets the batch's (index, encoded bytes, record)."""
+    specs = iter(enumerate(frame_specs(preset, seed, frames)))
+    while batch := list(itertools.islice(specs, RENDER_AHEAD)):
+        encoded = []
+        for i, (spec, rng) in batch:
+            rendered = render_spec(spec, rng)
+            encoded.append((i, rendered.encoded, frame_record(spec, rendered, f"{i:06d}{rendered.extension}")))
+        for i, data, record in encoded:
+            yield f"{preset}-{seed}-{i}", decode_image(data, f"{preset}-{i}", gray=True), record
+        if after_batch:
+            after_batch(encoded)
 
 
 def speed_ratios(results: dict) -> dict:
@@ -125,9 +162,9 @@ def verdicts(results: dict) -> dict:
         for size, ms in ours["ms_per_frame_median_by_size"].items():
             if size in TARGET_MS:
                 checks[f"{size} median <= {TARGET_MS[size]:g} ms"] = ms <= TARGET_MS[size]
-        for size, ms in ours.get("ms_per_frame_median_first_run_by_size", {}).items():
+        for size, ms in ours.get("ms_per_frame_median_worker_by_size", {}).items():
             if size in TARGET_MS:
-                checks[f"{size} median of first runs <= {TARGET_MS[size]:g} ms"] = ms <= TARGET_MS[size]
+                checks[f"{size} worker median (single runs) <= {TARGET_MS[size]:g} ms"] = ms <= TARGET_MS[size]
         if ref is not None:
             checks["faster than cht"] = ours["ms_per_frame_median"] < ref["ms_per_frame_median"]
             checks[f">= {TARGET_SPEEDUP:g}x faster than cht"] = (
