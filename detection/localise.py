@@ -59,7 +59,7 @@ def _pair_poses(offsets: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.
     ``itertools.combinations``: :func:`rigid_fit` of two points in closed form, the
     turn from the pair's camera-frame vector onto its world vector, then the shift
     that lays the pair's midpoints over each other; all pairs in a few array calls
-    (a loop over pairs, one fit each, cost more than the rest of the localisation)."""
+    (a fit and a projection a pair took a dozen small numpy calls each)."""
     i, j = np.triu_indices(len(world), 1)
     dq, dw = offsets[j] - offsets[i], world[j] - world[i]
     yaw = np.arctan2(dq[:, 0] * dw[:, 1] - dq[:, 1] * dw[:, 0], dq[:, 0] * dw[:, 0] + dq[:, 1] * dw[:, 1])
