@@ -259,7 +259,7 @@ def test_a_short_pwm_profile_below_full_scale_is_read_by_the_pulse_train_model(m
 
 def test_the_pulse_train_model_leaves_a_sine_to_the_harmonics(monkeypatch):
     # A sine of 3.4 periods is no pulse train: the model's fit leaves more than the
-    # harmonics' and is not taken; taken anyway, it would read the sine 0.5 % fast.
+    # harmonics' and is not taken; taken anyway, it would read the sine 0.4 % fast.
     node = NodeLight("A", 0.0, 0.0, "sin", 6000.0, 0.5)
     r, forced = _with_and_without(
         monkeypatch,
@@ -271,7 +271,9 @@ def test_the_pulse_train_model_leaves_a_sine_to_the_harmonics(monkeypatch):
         phase=0.6,
     )
     assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(6000.0, rel=0.002)
-    assert forced.fingerprint is not None and forced.fingerprint.frequency_hz != r.fingerprint.frequency_hz
+    assert forced.fingerprint is not None
+    off, forced_off = (abs(x.fingerprint.frequency_hz / 6000.0 - 1.0) for x in (r, forced))
+    assert forced_off > 0.003 and forced_off > 2 * off  # the pulse fit, taken, reads it 0.4 % fast
 
 
 # A clipped profile recorded on hard seed 760934 (frame 183): a node of 1.9 periods
