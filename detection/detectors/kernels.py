@@ -1025,14 +1025,29 @@ def label_runs(mask):
     run_a = np.empty(cap, np.int32)
     run_b = np.empty(cap, np.int32)
     row_start = np.empty(h + 1, np.int32)
+    # A byte at a time the scan took 0.7 ns a pixel, most of the coarse labelling's
+    # time; rows of whole 8-byte words (every candidate map of a usual frame) skip
+    # their empty words, and their empty rows, at a word a step.
+    words = mask.reshape(-1).view(np.uint64) if w % 8 == 0 else np.empty(0, np.uint64)
+    per_row = w // 8 if words.size else 0
     n = 0
     for y in range(h):
         row_start[y] = n
         src = mask[y]
         x = 0
+        if per_row:
+            base = y * per_row
+            lit = np.uint64(0)
+            for j in range(base, base + per_row):
+                lit |= words[j]
+            if lit == 0:
+                continue
         while x < w:
             if src[x] == 0:
-                x += 1
+                if per_row and x % 8 == 0 and words[y * per_row + x // 8] == 0:
+                    x += 8
+                else:
+                    x += 1
                 continue
             a = x
             while x < w and src[x] != 0:

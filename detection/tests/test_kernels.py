@@ -543,6 +543,24 @@ def test_labelling_by_runs_matches_opencvs_labels_and_stats(seed):
     np.testing.assert_array_equal(got_stats[1:], stats[1:])
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_labelling_rows_of_whole_words_matches_opencvs(seed):
+    # Rows of whole 8-byte words are scanned a word at a time where they are empty:
+    # sparse masks (as the coarse pass's), runs across word boundaries and to the row's end.
+    rng = np.random.default_rng(100 + seed)
+    h, w = int(rng.integers(1, 60)), 8 * int(rng.integers(1, 12))
+    mask = (rng.random((h, w)) < rng.uniform(0.005, 0.08)).astype(np.uint8)
+    for _ in range(3):
+        y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+        mask[y, x : x + int(rng.integers(1, 20))] = 1
+    mask[rng.integers(0, h), w - 1] = 1
+    count, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    got_count, got_labels, got_stats = kernels.label_runs(mask)
+    assert got_count == count
+    np.testing.assert_array_equal(got_labels, labels)
+    np.testing.assert_array_equal(got_stats[1:], stats[1:])
+
+
 def _bloom_params(rng):
     """Random parameters of the bloom-aware model, inside the fit's bounds."""
     period = rng.uniform(3.0, 20.0)
