@@ -64,10 +64,14 @@ def window_background_and_mask(roi, smooth, label_img, labels, k, ox, oy, x0, y0
     kox, koy = ox // k, oy // k
     rr = -(-reach // k) if reach > 0 else 0
     nl = labels.size
-    # Own label pixels of the window's label rows, then widened by rr along rows.
+    # Own label pixels of the window's label rows, then widened by rr along rows,
+    # then spread over the frame pixels they cover (``keep``), so that each frame
+    # row is masked by one plain loop (which vectorises; a loop per label pixel did not).
     nx = lx1 - lx0
     hit = np.zeros(nx, np.uint8)
     near = np.zeros(nx, np.uint8)
+    keep = np.zeros(ww, np.uint8)
+    kept = 0
     fill = F32(local)
     last_ly = -1
     for y in range(hh):
@@ -75,25 +79,38 @@ def window_background_and_mask(roi, smooth, label_img, labels, k, ox, oy, x0, y0
         if ly != last_ly:
             last_ly = ly
             iy = ly - koy
+            hit[:] = 0
+            if nl and 0 <= iy < lh:
+                label_row = label_img[iy]
+                for j in range(max(0, kox - lx0), min(nx, lw + kox - lx0)):
+                    v = label_row[lx0 + j - kox]
+                    own = v == labels[0]
+                    for q in range(1, nl):
+                        own |= v == labels[q]
+                    hit[j] = own
+            lit = 0  # own pixels in j - rr … j + rr, slid along the row
+            for d in range(min(nx, rr)):
+                lit += hit[d]
             for j in range(nx):
-                hit[j] = 0
-                ix = lx0 + j - kox
-                if 0 <= iy < lh and 0 <= ix < lw:
-                    v = label_img[iy, ix]
-                    for q in range(nl):
-                        if v == labels[q]:
-                            hit[j] = 1
-                            break
-            for j in range(nx):
-                near[j] = 0
-                for d in range(max(0, j - rr), min(nx, j + rr + 1)):
-                    if hit[d]:
-                        near[j] = 1
-                        break
-        for j in range(nx):
-            if near[j] == 0:
-                for x in range(max(0, (lx0 + j) * k - x0), min(ww, (lx0 + j + 1) * k - x0)):
-                    smooth[y, x] = fill
+                if j + rr < nx:
+                    lit += hit[j + rr]
+                if j - rr - 1 >= 0:
+                    lit -= hit[j - rr - 1]
+                near[j] = lit > 0
+            kept = 0
+            if k == 1:
+                for x in range(ww):
+                    keep[x] = near[x]
+                    kept += near[x]
+            else:
+                for j in range(nx):
+                    for x in range(max(0, (lx0 + j) * k - x0), min(ww, (lx0 + j + 1) * k - x0)):
+                        keep[x] = near[j]
+                        kept += near[j]
+        if kept < ww:
+            row = smooth[y]
+            for x in range(ww):
+                row[x] = row[x] if keep[x] else fill
     return local
 
 
@@ -115,23 +132,25 @@ def gaussian5(roi, taps, out):
     float32 rounding (about 1e-7 relative)."""
     h, w = roi.shape
     k0, k1, k2 = taps[0], taps[1], taps[2]
-    # Each row converted once into a buffer padded by its reflected borders, so the
-    # inner loop reads plain neighbours (and vectorises).
+    # Each row converted once into a buffer padded by its reflected borders, and the
+    # row pass written between two reflected rows each side, so both inner loops
+    # read plain neighbours (and vectorise): folding indices per row in the column
+    # pass cost as much as the arithmetic.
     pad = np.empty(w + 4, np.float32)
-    tmp = np.empty((h, w), np.float32)
+    tmp = np.empty((h + 4, w), np.float32)
     for y in range(h):
         row = roi[y]
         for x in range(w):
             pad[x + 2] = F32(row[x])
         for x in (-2, -1, w, w + 1):
             pad[x + 2] = F32(row[_reflect_101(x, w)])
-        dst = tmp[y]
+        dst = tmp[y + 2]
         for x in range(w):
             dst[x] = pad[x + 2] * k2 + (pad[x + 1] + pad[x + 3]) * k1 + (pad[x] + pad[x + 4]) * k0
+    for y in (-2, -1, h, h + 1):
+        tmp[y + 2, :] = tmp[_reflect_101(y, h) + 2]
     for y in range(h):
-        ym1, yp1 = tmp[_reflect_101(y - 1, h)], tmp[_reflect_101(y + 1, h)]
-        ym2, yp2 = tmp[_reflect_101(y - 2, h)], tmp[_reflect_101(y + 2, h)]
-        mid = tmp[y]
+        ym2, ym1, mid, yp1, yp2 = tmp[y], tmp[y + 1], tmp[y + 2], tmp[y + 3], tmp[y + 4]
         dst = out[y]
         for x in range(w):
             dst[x] = mid[x] * k2 + (ym1[x] + yp1[x]) * k1 + (ym2[x] + yp2[x]) * k0
