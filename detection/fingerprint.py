@@ -15,7 +15,7 @@ profile*, then:
   When half the frequency explains the profile clearly better, the reading was a
   second harmonic of a period too long for the node (``too_few_periods``); on a
   long profile, that octave, or twice the frequency where the rows fold it above
-  the periodogram's range, is taken instead (``_right_octave``).
+  the periodogram's range, is taken instead (``stripe_period``).
   A clipped profile of few periods is then fitted with a model of the sensor
   (pulse train, exposure window, optics' blur, blooming along the column, clip)
   whose period replaces the harmonic one where it explains the profile clearly
@@ -50,16 +50,13 @@ from detection.camera import Camera
 from detection.detectors.base import Detection, LazyGray
 from detection.fingerprint_kernels import (
     WHOLE_SENSOR,
-    chord_means,
     chord_means_colour,
     duty_and_squareness,
-    explained_variance,
     fit_bloomed,
     fit_pulse_train,
-    harmonic_peak,
-    levels_and_detrended,
-    midline_crossings,
-    refine_frequency,
+    gray_row_profile,
+    stripe_levels,
+    stripe_period,
 )
 from detection.fingerprint_kernels import warm_up as warm_up_kernels
 from detection.lights import Fingerprint
@@ -188,29 +185,24 @@ class StripeReading:
     duty_range: tuple[float, float] | None = None
 
 
-def _profile_rows(cy: float, radius: float, reach: float, height: int) -> tuple[int, int]:
-    """The rows (first, end) within ``reach`` of the radius from the centre, in the frame."""
-    return max(0, int(math.ceil(cy - reach * radius))), min(height, int(math.floor(cy + reach * radius)) + 1)
-
-
 def row_profile(
     gray: np.ndarray | LazyGray, cx: float, cy: float, radius: float, width_share: float = 0.6
-) -> np.ndarray:
+) -> tuple[np.ndarray, int]:
     """Mean of the central ``width_share`` of each chord of the circle, for its rows
-    within ``PROFILE_REACH`` of the centre."""
+    within ``PROFILE_REACH`` of the centre, and the first of those rows."""
+    colour = gray.colour() if isinstance(gray, LazyGray) else None
+    if colour is None:  # a gray frame, read in place
+        frame = gray.full if isinstance(gray, LazyGray) else gray
+        return gray_row_profile(frame, float(cx), float(cy), float(radius), width_share, PROFILE_REACH)
     h, w = gray.shape
-    r0, r1 = _profile_rows(cy, radius, PROFILE_REACH, h)
-    if r1 - r0 < 1:
-        return np.empty(0)
-    # The columns of the widest chord (a pixel more each side, against rounding).
+    r0 = max(0, int(math.ceil(cy - PROFILE_REACH * radius)))
+    r1 = min(h, int(math.floor(cy + PROFILE_REACH * radius)) + 1)
     c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
     c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
-    if c1 - c0 < 2:
-        return np.empty(0)
-    colour = gray.colour() if isinstance(gray, LazyGray) else None
-    if colour is not None:  # converted as it is averaged, pixel by pixel
-        return chord_means_colour(*colour, r0, r1, float(cx), float(cy), float(radius), width_share)
-    return chord_means(gray[r0:r1, c0:c1], r0, c0, w, float(cx), float(cy), float(radius), width_share)
+    if r1 - r0 < 1 or c1 - c0 < 2:
+        return np.empty(0), r0
+    # converted as it is averaged, pixel by pixel
+    return chord_means_colour(*colour, r0, r1, float(cx), float(cy), float(radius), width_share), r0
 
 
 REFINE_OFFSETS = 1.0 + np.linspace(-0.04, 0.04, 5)  # the refinement's grid, relative to the peak
@@ -222,22 +214,17 @@ def read_stripes(
     """The fingerprint of one detected node, or the reason it cannot be read."""
     if camera is None or not camera.row_time_us:
         return StripeReading(None, "no_row_time")
-    prof = row_profile(gray, det.cx, det.cy, det.radius)
-    first, _ = _profile_rows(det.cy, det.radius, PROFILE_REACH, gray.shape[0])
-    model_prof, model_first = prof, first  # the sensor model's rows (below)
-    if prof.size and prof.max() >= SATURATED_DN:
-        r0, r1 = _profile_rows(det.cy, det.radius, CLIPPED_PROFILE_REACH, gray.shape[0])
-        prof = prof[r0 - first : r1 - first]
-        w0, w1 = _profile_rows(det.cy, det.radius, BLOOM_FIT_REACH, gray.shape[0])
-        model_prof, model_first = model_prof[w0 - first : w1 - first], w0
-        first = r0
-    n = prof.size
+    full, first = row_profile(gray, det.cx, det.cy, det.radius)
+    # The rows read (fewer on a clipped node), the sensor model's rows, their levels,
+    # the rows less their baseline, and their crossings of the middle: one call.
+    n, model_start, model_end, model_first, start, lo, hi, y, crossings = stripe_levels(
+        full, first, float(det.cy), float(det.radius), gray.shape[0],
+        CLIPPED_PROFILE_REACH, BLOOM_FIT_REACH, SATURATED_DN, CROSSING_HYSTERESIS,
+    )  # fmt: skip
     if n < MIN_ROWS:
         return StripeReading(None, "too_few_periods")
+    prof, model_prof = full[start : start + n], full[model_start:model_end]
     bg = float(np.median(gray[::8, ::8])) if background is None else background
-    # Levels at 5 % and 95 %; and the profile less level, slope and curvature (a halo
-    # gradient, the diffuser's fall-off towards the rim) for the period search.
-    lo, hi, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
     depth = float((hi - lo) / max(hi + lo - 2 * bg, 1e-6))
     clipped = hi >= SATURATED_DN
     dip_period = None  # a clipped profile's dip spacing (_dip_period), once asked for
@@ -251,20 +238,20 @@ def read_stripes(
             return StripeReading(None, "washed_out", 0.0, depth)
     # Two whole periods must be seen, not just fitted; checked before the period
     # search, which it spares most nodes too small for their stripes.
-    if midline_crossings(prof, lo, hi, CROSSING_HYSTERESIS) < MIN_CROSSINGS:
+    if crossings < MIN_CROSSINGS:
         return StripeReading(None, "too_few_periods", 0.0, depth)
     # The periodogram on a grid 8 times finer than 1/n (zero-padded FFT), its
-    # harmonic sum's peak: bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k (folded
-    # back past the Nyquist limit on a long profile).
+    # harmonic sum's peak (bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k, folded
+    # back past the Nyquist limit on a long profile), refined, its octave checked.
     size = 1 << int(math.ceil(math.log2(8 * n)))
-    f = harmonic_peak(np.fft.rfft(y, size), n, size, _aliased(n))
+    f, explained, explained_at_half, total, refined = stripe_period(
+        np.fft.rfft(y, size), y, size, _aliased(n), REFINE_OFFSETS,
+        0.8 * MIN_PERIODS, OCTAVE_MIN_PERIODS, OCTAVE_RESIDUAL_SHARE, PEAK_MAX_FREQUENCY,
+    )  # fmt: skip
     if f < 0:
         return StripeReading(None, "too_few_periods")
-    if f * n < 0.8 * MIN_PERIODS:
+    if not refined:  # the peak shows too few periods to fit
         return StripeReading(None, "too_few_periods", f * n, depth)
-    f, explained, explained_at_half, total = _refine(y, f)
-    if f * n >= OCTAVE_MIN_PERIODS:
-        f, explained, explained_at_half = _right_octave(y, f, explained, explained_at_half, total)
     periods = f * n
     r2 = float(explained / total) if total > 0 else 0.0  # y has no mean left
     if periods < MIN_PERIODS:
@@ -313,28 +300,6 @@ def read_stripes(
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, duty_range)
-
-
-def _right_octave(
-    y: np.ndarray, f: float, explained: float, explained_at_half: float, total: float
-) -> tuple[float, float, float]:
-    """``f`` (cycles a row, its fit explaining ``explained`` of ``y``'s ``total``), or
-    half or twice it (folded) when that octave leaves clearly less unexplained
-    (OCTAVE_RESIDUAL_SHARE); with its explained variance and its half's."""
-    left = total - explained
-    if total - explained_at_half < OCTAVE_RESIDUAL_SHARE * left:
-        return _refine(y, 0.5 * f)[:3]
-    # Twice a frequency, where the rows fold it to, is no better than it when the peak
-    # search could have returned it (its 2nd harmonic is that frequency); only one
-    # above the search's limit may be.
-    twice = abs(2.0 * f - round(2.0 * f))
-    # (Its refinement's grid must stay below 0.5, where the 2nd harmonic folds onto the
-    # baseline's constant.)
-    if PEAK_MAX_FREQUENCY < twice and twice * REFINE_OFFSETS[-1] < 0.5:
-        g, g_explained, g_half, _ = _refine(y, twice)
-        if total - g_explained < OCTAVE_RESIDUAL_SHARE * left:
-            return g, g_explained, g_half
-    return f, explained, explained_at_half
 
 
 def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
@@ -452,7 +417,7 @@ def _fit_bloomed(
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) the reading's kernels, on tiny inputs."""
-    warm_up_kernels(_baseline(12))
+    warm_up_kernels()
 
 
 def _duty_range(
@@ -499,43 +464,6 @@ def _unblur_duty(measured: float, e: float, lo: float, hi: float, background: fl
     return measured
 
 
-_BASELINES: dict[int, np.ndarray] = {}
-
-
-def _baseline(n: int) -> np.ndarray:
-    """An orthonormal basis (n × 3) of a quadratic over ``n`` rows, cached by length."""
-    q = _BASELINES.get(n)
-    if q is None:
-        t = np.linspace(-1.0, 1.0, n)
-        q, _ = np.linalg.qr(np.column_stack([np.ones(n), t, t * t]))
-        if len(_BASELINES) < 4096:
-            _BASELINES[n] = q
-    return q
-
-
 def _aliased(n: int) -> bool:
     """Whether a profile of ``n`` rows is long enough to fit folded harmonics too."""
     return n >= ALIASED_HARMONICS_MIN_ROWS
-
-
-def _explained(y: np.ndarray, freqs: np.ndarray) -> np.ndarray:
-    """Variance of ``y`` that a quadratic baseline plus a 3-harmonic series explains,
-    for each frequency of ``freqs`` (cycles per row); harmonics at or above the
-    Nyquist limit are folded in on long profiles, left out on short ones
-    (:func:`~detection.fingerprint_kernels.explained_variance`)."""
-    y = np.asarray(y, np.float64)
-    return explained_variance(y, _baseline(y.size), np.asarray(freqs, np.float64), _aliased(y.size))
-
-
-def _refine(y: np.ndarray, f: float) -> tuple[float, float, float, float]:
-    """The frequency near ``f`` (within ±4 %) whose 3-harmonic series explains most of
-    ``y``, the variance it explains (over a quadratic baseline), the most that half
-    of it explains (searched the same way, for the subharmonic check), and ``y``'s
-    variance.
-
-    The periodogram peak is biased when only two or three periods are in view;
-    a least-squares fit is not. Every frequency of both grids is fitted in one
-    compiled call, and a parabola through the best of them and its neighbours
-    places the maximum between grid points.
-    """
-    return refine_frequency(y, _baseline(y.size), f, REFINE_OFFSETS, _aliased(y.size))

@@ -313,20 +313,133 @@ def midline_crossings(prof, lo, hi, hysteresis):
     return count
 
 
-def warm_up(basis: np.ndarray) -> None:
-    """Compile (or load from the on-disk cache) every kernel of the reading, with the
-    argument types it calls them with (``basis``: a baseline as
-    :func:`detection.fingerprint._baseline` makes it), on tiny inputs."""
-    n = basis.shape[0]
-    prof = chord_means(np.zeros((n, 4), np.uint8), 0, 0, 4, 2.0, 2.0, float(n), 0.6)
+@njit(cache=True)
+def quadratic_basis(n):
+    """An orthonormal basis (n × 3, n ≥ 3) of a quadratic over ``n`` rows: the discrete
+    Gram polynomials of ``t = linspace(-1, 1, n)`` (1, t, t² less its mean: t is
+    symmetric, so t² is orthogonal to t already), which span what a QR of
+    [1, t, t²] spans, in closed form."""
+    q = np.empty((n, 3))
+    t = np.empty(n)
+    step = 2.0 / (n - 1) if n > 1 else 0.0
+    tt = 0.0
+    t2 = 0.0
+    for i in range(n):
+        t[i] = -1.0 + i * step if i < n - 1 else 1.0
+        tt += t[i] * t[i]
+    mean2 = tt / n
+    for i in range(n):
+        q[i, 0] = 1.0 / math.sqrt(n)
+        q[i, 1] = t[i] / math.sqrt(tt) if tt > 0 else 0.0
+        q[i, 2] = t[i] * t[i] - mean2
+        t2 += q[i, 2] * q[i, 2]
+    for i in range(n):
+        q[i, 2] = q[i, 2] / math.sqrt(t2) if t2 > 0 else 0.0
+    return q
+
+
+@njit(cache=True)
+def _rows_within(cy, radius, reach, height):
+    """The frame rows [first, end) within ``reach`` of the radius from the centre."""
+    return max(0, int(math.ceil(cy - reach * radius))), min(height, int(math.floor(cy + reach * radius)) + 1)
+
+
+@njit(cache=True)
+def gray_row_profile(gray, cx, cy, radius, width_share, reach):
+    """:func:`chord_means` of a gray frame over the rows within ``reach`` of the
+    radius (the columns of the widest chord, a pixel more each side), and the first
+    of those rows; an empty profile when the circle leaves no rows or columns."""
+    h, w = gray.shape
+    r0, r1 = _rows_within(cy, radius, reach, h)
+    if r1 - r0 < 1:
+        return np.empty(0), r0
+    c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
+    c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
+    if c1 - c0 < 2:
+        return np.empty(0), r0
+    return chord_means(gray[r0:r1, c0:c1], r0, c0, w, cx, cy, radius, width_share), r0
+
+
+@njit(cache=True)
+def stripe_levels(prof, first, cy, radius, height, clipped_reach, model_reach, saturated, hysteresis):
+    """The rows of a row profile (its first row ``first``) that the reading uses, and
+    their levels: a profile reaching ``saturated`` keeps only its rows within
+    ``clipped_reach`` of the radius, and its sensor model those within ``model_reach``
+    (each as Python slices them). Returns the rows' count, the
+    model's rows (start and end in ``prof``, first frame row), the rows' start in
+    ``prof``, their levels at 5 % and 95 % (the index of the latter rounded half to
+    even, as Python rounds), the rows less their quadratic baseline
+    (:func:`quadratic_basis`), and how often they cross the middle of the levels
+    (:func:`midline_crossings`)."""
+    size = prof.size
+    start, end, model_start, model_end, model_first = 0, size, 0, size, first
+    peak = -np.inf
+    for i in range(size):
+        peak = max(peak, prof[i])
+    if size and peak >= saturated:
+        r0, r1 = _rows_within(cy, radius, clipped_reach, height)
+        w0, w1 = _rows_within(cy, radius, model_reach, height)
+        start, end = min(max(r0 - first, 0), size), min(max(r1 - first, 0), size)
+        model_start, model_end = min(max(w0 - first, 0), size), min(max(w1 - first, 0), size)
+        model_first = w0
+    n = max(end - start, 0)
+    if n < 3:
+        return n, model_start, model_end, model_first, start, 0.0, 0.0, np.empty(0), 0
+    rows = prof[start : start + n]
+    lo, hi, y = levels_and_detrended(rows, int(0.05 * (n - 1)), int(np.rint(0.95 * (n - 1))), quadratic_basis(n))
+    crossings = midline_crossings(rows, lo, hi, hysteresis)
+    return n, model_start, model_end, model_first, start, lo, hi, y, crossings
+
+
+@njit(cache=True)
+def stripe_period(
+    spectrum, y, size, aliased, offsets, least_periods, octave_min_periods, octave_share, peak_max
+):  # fmt: skip
+    """The period search of a detrended profile ``y`` (``spectrum``: its rFFT
+    zero-padded to ``size``), in one call: the harmonic-weighted periodogram's peak
+    (:func:`harmonic_peak`), refined by the 3-harmonic fit (:func:`refine_frequency`),
+    then, with ``octave_min_periods`` periods or more in view, moved an octave where
+    that leaves at most ``octave_share`` of the other's unexplained variance
+    (half the frequency; or twice it, where the rows fold it above the peak search's
+    ``peak_max`` cycles a row). Returns the frequency (cycles a row; -1 when the
+    band holds too few bins, or its peak as found when under ``least_periods``
+    periods), the variance its fit explains, the most half of it explains, ``y``'s
+    variance, and whether the fit ran (the three variances are 0 when not)."""
+    n = y.size
+    f = harmonic_peak(spectrum, n, size, aliased)
+    if f < 0 or f * n < least_periods:
+        return f, 0.0, 0.0, 0.0, False
+    basis = quadratic_basis(n)
+    f, explained, half, total = refine_frequency(y, basis, f, offsets, aliased)
+    if f * n < octave_min_periods:
+        return f, explained, half, total, True
+    left = total - explained
+    if total - half < octave_share * left:
+        g, g_explained, g_half, _ = refine_frequency(y, basis, 0.5 * f, offsets, aliased)
+        return g, g_explained, g_half, total, True
+    # Twice a frequency, where the rows fold it to, is no better than it when the peak
+    # search could have returned it (its 2nd harmonic is that frequency); only one
+    # above the search's limit may be (its refinement's grid kept below 0.5, where
+    # the 2nd harmonic folds onto the baseline's constant).
+    twice = abs(2.0 * f - np.rint(2.0 * f))
+    if peak_max < twice and twice * offsets[-1] < 0.5:
+        g, g_explained, g_half, _ = refine_frequency(y, basis, twice, offsets, aliased)
+        if total - g_explained < octave_share * left:
+            return g, g_explained, g_half, total, True
+    return f, explained, half, total, True
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel the reading calls, with
+    the argument types it calls them with, on tiny inputs."""
+    n = 12
+    prof, first = gray_row_profile(np.zeros((n, 8), np.uint8), 4.0, 6.0, 5.0, 0.6, 0.92)
     for channels in (3, 4):  # BGR and BGRA frames
         chord_means_colour(np.zeros((n, 4, channels), np.uint8), False, 0, n, 2.0, 2.0, float(n), 0.6)
     prof = np.arange(float(n))
-    lo, hi, y = levels_and_detrended(prof, 0, n - 1, basis)
-    harmonic_peak(np.fft.rfft(y, 4 * n), n, 4 * n, False)
-    refine_frequency(y, basis, 0.1, np.ones(5), False)
+    _, _, _, _, _, lo, hi, y, _ = stripe_levels(prof, first, 6.0, 5.0, n, 0.8, 0.92, 235.0, 0.15)
+    stripe_period(np.fft.rfft(y, 8 * n), y, 8 * n, False, np.ones(5), 1.6, 6.0, 0.5, 0.45)
     duty_and_squareness(prof, 2, lo, hi)
-    midline_crossings(prof, lo, hi, 0.15)
     one = np.ones(1)
     fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1, 0, n)
     fit_pulse_train(prof, 1.0, 4.0, np.zeros(1), one, 1, 1)

@@ -111,6 +111,12 @@ class LazyGray:
             region = np.ascontiguousarray(region)  # OpenCV needs each row's pixels side by side
         return cv2.cvtColor(region, cv2.COLOR_BGRA2GRAY if region.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
 
+    @property
+    def full(self) -> np.ndarray | None:
+        """The whole gray frame where it was converted up front (a gray frame, or one
+        that is not 8-bit), for compiled code that reads it in place; else None."""
+        return self._full
+
     def colour(self) -> tuple[np.ndarray, bool] | None:
         """The colour frame (8-bit BGR or BGRA, C-contiguous) and whether its gray is
         its green channel, for compiled code that converts only the pixels it reads

@@ -10,8 +10,17 @@ import cv2
 import numpy as np
 
 from detection.detectors.circles import Fit
-from detection.fingerprint import _baseline as baseline
 from detection.fingerprint_kernels import WHOLE_SENSOR
+
+
+def baseline(n: int) -> np.ndarray:
+    """An orthonormal basis (n × 3) of a quadratic over ``n`` rows, by QR (the kernels'
+    closed-form basis, :func:`~detection.fingerprint_kernels.quadratic_basis`, spans
+    the same)."""
+    t = np.linspace(-1.0, 1.0, n)
+    q, _ = np.linalg.qr(np.column_stack([np.ones(n), t, t * t]))
+    return q
+
 
 SQRT_2PI = math.sqrt(2.0 * math.pi)
 

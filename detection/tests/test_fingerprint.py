@@ -5,7 +5,15 @@ import pytest
 
 from detection import fingerprint
 from detection.detectors import get_detector
-from detection.fingerprint import _baseline, _dip_period, _explained, read_stripes
+from detection.fingerprint import REFINE_OFFSETS, _dip_period, read_stripes
+from detection.fingerprint_kernels import (
+    explained_variance,
+    harmonic_peak,
+    levels_and_detrended,
+    quadratic_basis,
+    refine_frequency,
+    stripe_period,
+)
 from detection.lights import NodeLight
 from detection.render.frame import Optics
 from detection.tests import frames
@@ -114,11 +122,13 @@ def test_the_batched_harmonic_fit_explains_what_least_squares_does():
     n, f = 70, 0.061
     t = np.arange(n)
     y = np.where((t * f) % 1.0 < 0.3, 40.0, 0.0) + rng.normal(0, 2, n)
-    y = y - _baseline(n) @ (_baseline(n).T @ y)
-    cols = [*_baseline(n).T] + [g(2 * np.pi * k * f * t) for k in (1, 2, 3) for g in (np.cos, np.sin)]
+    basis = quadratic_basis(n)
+    y = y - basis @ (basis.T @ y)
+    cols = [*basis.T] + [g(2 * np.pi * k * f * t) for k in (1, 2, 3) for g in (np.cos, np.sin)]
     a = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(a, y, rcond=None)
-    assert _explained(y, np.array([f]))[0] == pytest.approx(float(y @ (a @ coef)), rel=1e-6)
+    explained = explained_variance(y, basis, np.array([f]), n >= fingerprint.ALIASED_HARMONICS_MIN_ROWS)[0]
+    assert explained == pytest.approx(float(y @ (a @ coef)), rel=1e-6)
 
 
 @pytest.mark.parametrize("duty", [0.2, 0.4, 0.6, 0.8])
@@ -395,17 +405,21 @@ FIVE_ROWS = [
 ]  # fmt: skip
 
 
-def test_a_long_profile_is_not_read_an_octave_up_where_the_rows_fold_a_harmonic(monkeypatch):
+def test_a_long_profile_is_not_read_an_octave_up_where_the_rows_fold_a_harmonic():
     prof = np.array(FIVE_ROWS)
     n = prof.size
-    _, _, y = fingerprint.levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), _baseline(n))
+    basis = quadratic_basis(n)
+    _, _, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), basis)
     size = 1 << int(math.ceil(math.log2(8 * n)))
-    peak = fingerprint.harmonic_peak(np.fft.rfft(y, size), n, size, fingerprint._aliased(n))
+    spectrum = np.fft.rfft(y, size)
+    peak = harmonic_peak(spectrum, n, size, True)
     assert peak == pytest.approx(2.0 / 4.959, rel=0.01)  # twice the frequency
-    f, explained, half, total = fingerprint._refine(y, peak)
-    assert fingerprint._right_octave(y, f, explained, half, total)[0] == pytest.approx(1.0 / 4.959, rel=0.01)
-    monkeypatch.setattr(fingerprint, "OCTAVE_RESIDUAL_SHARE", 0.0)
-    assert fingerprint._right_octave(y, f, explained, half, total)[0] == f
+    search = (size, True, REFINE_OFFSETS, 1.6, fingerprint.OCTAVE_MIN_PERIODS)
+    f, *_, refined = stripe_period(spectrum, y, *search, fingerprint.OCTAVE_RESIDUAL_SHARE, 0.45)
+    assert refined and f == pytest.approx(1.0 / 4.959, rel=0.01)
+    # Without the octave check, the refined peak: an octave up.
+    f, *_ = stripe_period(spectrum, y, *search, 0.0, 0.45)
+    assert f == refine_frequency(y, basis, peak, REFINE_OFFSETS, True)[0]
 
 
 def test_a_period_of_2_1_rows_is_read_above_the_peak_search_s_limit(monkeypatch):

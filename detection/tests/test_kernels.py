@@ -12,14 +12,16 @@ from detection import fingerprint_kernels as fk
 from detection.detectors import kernels
 from detection.detectors.base import LazyGray
 from detection.detectors.blob import RIM_TAPS
-from detection.fingerprint import BLOOM_FIT_MIN_R2, REFINE_OFFSETS, _baseline, row_profile
+from detection.fingerprint import BLOOM_FIT_MIN_R2, REFINE_OFFSETS, row_profile
 from detection.fingerprint_kernels import (
     colliding_harmonics,
     duty_and_squareness,
     explained_variance,
     harmonic_peak,
     levels_and_detrended,
+    quadratic_basis,
     refine_frequency,
+    stripe_levels,
 )
 from detection.tests import numpy_reference as ref
 
@@ -266,7 +268,9 @@ def test_row_profile_matches_the_numpy_reference(cx, cy, radius):
     rng = np.random.default_rng(0)
     gray = rng.integers(0, 256, (80, 120)).astype(np.uint8)
     gray[30:35] = 255  # saturated rows
-    np.testing.assert_array_equal(row_profile(gray, cx, cy, radius), ref.row_profile_reference(gray, cx, cy, radius))
+    prof, first = row_profile(gray, cx, cy, radius)
+    np.testing.assert_array_equal(prof, ref.row_profile_reference(gray, cx, cy, radius))
+    assert first == max(0, math.ceil(cy - 0.92 * radius))
 
 
 @pytest.mark.parametrize("channels", [3, 4])
@@ -278,11 +282,12 @@ def test_a_colour_frames_row_profile_is_that_of_its_gray(channels, cx, cy, radiu
     gray = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY if channels == 4 else cv2.COLOR_BGR2GRAY)
     lazy = LazyGray(image)
     assert lazy.colour() is not None  # read by the colour kernel
-    np.testing.assert_array_equal(row_profile(lazy, cx, cy, radius), row_profile(gray, cx, cy, radius))
+    np.testing.assert_array_equal(row_profile(lazy, cx, cy, radius)[0], row_profile(gray, cx, cy, radius)[0])
+    assert row_profile(lazy, cx, cy, radius)[1] == row_profile(gray, cx, cy, radius)[1]
     green = LazyGray(image)
     green._green = True  # as a frame over GREEN_FOR_GRAY_PX is read
     np.testing.assert_array_equal(
-        row_profile(green, cx, cy, radius), row_profile(image[:, :, 1].copy(), cx, cy, radius)
+        row_profile(green, cx, cy, radius)[0], row_profile(image[:, :, 1].copy(), cx, cy, radius)[0]
     )
 
 
@@ -303,19 +308,19 @@ def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
     prof = _profiles()[index]
     n = prof.size
     lo_i, hi_i = int(0.05 * (n - 1)), int(round(0.95 * (n - 1)))
-    lo, hi, y = levels_and_detrended(prof, lo_i, hi_i, _baseline(n))
+    lo, hi, y = levels_and_detrended(prof, lo_i, hi_i, quadratic_basis(n))
     srt = np.sort(prof)
     assert (lo, hi) == (srt[lo_i], srt[hi_i])
-    np.testing.assert_allclose(y, prof - _baseline(n) @ (_baseline(n).T @ prof), atol=1e-9)
+    np.testing.assert_allclose(y, prof - ref.baseline(n) @ (ref.baseline(n).T @ prof), atol=1e-9)
     size = 1 << math.ceil(math.log2(8 * n))
     f = harmonic_peak(np.fft.rfft(y, size), n, size, aliased)
     assert f == pytest.approx(ref.harmonic_peak_reference(y, aliased), rel=1e-12)
     freqs = np.array([0.05, 0.11, 0.2, 0.3])  # the upper two alias their harmonics
     np.testing.assert_allclose(
-        explained_variance(y, _baseline(n), freqs, aliased), ref.explained_reference(y, freqs, aliased), rtol=1e-7
+        explained_variance(y, quadratic_basis(n), freqs, aliased), ref.explained_reference(y, freqs, aliased), rtol=1e-7
     )
     if f > 0:
-        got = refine_frequency(y, _baseline(n), f, REFINE_OFFSETS, aliased)
+        got = refine_frequency(y, quadratic_basis(n), f, REFINE_OFFSETS, aliased)
         np.testing.assert_allclose(got[:3], ref.refine_reference(y, f, aliased=aliased), rtol=1e-7)
         assert got[3] == pytest.approx(float(y @ y))
     span = max(2, n // 2)
@@ -323,6 +328,43 @@ def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
     assert duty_and_squareness(prof, span, lo, hi) == pytest.approx(
         ((prof[:span] > mid).mean(), ((z < 0.2) | (z > 0.8)).mean())
     )
+
+
+@pytest.mark.parametrize("n", [3, 4, 8, 9, 40, 401])
+def test_the_closed_form_baseline_is_an_orthonormal_basis_of_the_quadratics(n):
+    basis = quadratic_basis(n)
+    np.testing.assert_allclose(basis.T @ basis, np.eye(3), atol=1e-12)
+    qr = ref.baseline(n)  # by QR: the same span, so the same projection
+    np.testing.assert_allclose(basis @ basis.T, qr @ qr.T, atol=1e-12)
+
+
+@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize("index", range(5))
+def test_the_reading_rows_and_levels_are_the_profiles_slices_as_python_cuts_them(index, clip):
+    prof = _profiles()[index]
+    if clip:
+        prof = np.minimum(prof, 236.0 if prof.max() >= 236.0 else prof.max())
+        prof[prof.size // 2] = 240.0  # a clipped row
+    first, cy, radius, height = 50, 50 + prof.size / 2, prof.size / 1.84, 1000
+    n, m0, m1, model_first, start, lo, hi, y, crossings = stripe_levels(
+        prof, first, cy, radius, height, 0.8, 0.92, 235.0, 0.15
+    )
+    rows, model, model_row = prof, prof, first
+    if clip:  # the rows within 0.8 of the radius, the model's within 0.92 (as fingerprint cut them)
+        r0, r1 = max(0, math.ceil(cy - 0.8 * radius)), min(height, math.floor(cy + 0.8 * radius) + 1)
+        w0, w1 = max(0, math.ceil(cy - 0.92 * radius)), min(height, math.floor(cy + 0.92 * radius) + 1)
+        rows, model, model_row = prof[r0 - first : r1 - first], prof[w0 - first : w1 - first], w0
+    assert (n, model_first) == (rows.size, model_row)
+    np.testing.assert_array_equal(prof[start : start + n], rows)
+    np.testing.assert_array_equal(prof[m0:m1], model)
+    want_lo, want_hi, want_y = levels_and_detrended(
+        rows, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), quadratic_basis(n)
+    )
+    assert (lo, hi) == (want_lo, want_hi)
+    np.testing.assert_array_equal(y, want_y)
+    mid, band = 0.5 * (lo + hi), 0.15 * max(hi - lo, 1e-6)
+    side = [1 if v > mid + band else -1 for v in rows if abs(v - mid) > band]
+    assert crossings == sum(a != b for a, b in zip(side, side[1:], strict=False))
 
 
 def _clipped_pulse_train(period, n, phase, duty=0.4, exposure=1.7):
@@ -341,7 +383,7 @@ def test_a_period_near_four_rows_is_not_pulled_onto_four(period, n, phase):
     # about as well as that fundamental, and the refinement read 1.4-1.6 % off
     # (3.99 rows for 4.06: hard 444469 f45).
     prof = _clipped_pulse_train(period, n, phase)
-    basis = _baseline(n)
+    basis = quadratic_basis(n)
     _, _, y = levels_and_detrended(prof, int(0.05 * (n - 1)), int(round(0.95 * (n - 1))), basis)
     size = 1 << math.ceil(math.log2(8 * n))
     f = harmonic_peak(np.fft.rfft(y, size), n, size, True)
