@@ -193,7 +193,7 @@ class BlobDetector:
         h, w = gray.shape
         rmin, rmax = default_radius_range(w, h)
         coarse = coarse_map(gray)
-        frame = _Frame(gray, w, h, rmin, rmax, coarse)
+        frame = _Frame(gray, w, h, rmin, rmax, coarse, self.judge_params())
         scale, small_noise = coarse.scale, coarse.noise / coarse.scale
         if coarse.peak < max(self.min_contrast_dn, 5 * small_noise):
             return []
@@ -603,100 +603,62 @@ class BlobDetector:
 
         ``partial``: judge a union of stripes still being grown, which may not yet
         show enough of its node to count on its own.
+
+        The tests, in order (one compiled call, :func:`.kernels.judge`, but for the
+        tilted bar's rectangle, which is OpenCV's):
+
+        - a circle (inlier share, RMS off it, a radius looked for); cut by the frame,
+          a panel's corner leaves two straight sides that a circle follows but
+          loosely, so there it must hold more of its points;
+        - more than a sliver along the border cutting it (too little of anything to
+          fit its radius); and cut to half its disk or less, an arc must hold to its
+          circle by a share of its radius alone (the RMS's absolute floor, meant for
+          small whole outlines, let the straight sides of a small panel's corner pass);
+        - a rim neither soft (a reflection, an out-of-focus glow) nor sharper than
+          the optics allow (texture, compression edges);
+        - standing out of what surrounds it, not only of the ceiling (a patch of
+          glare inside a bright panel does not);
+        - enough rim points, on both sides (unless the frame cuts that side off: a
+          sliver of halo or the straight side of a panel fits a huge circle);
+        - lying in (or in the halo just around) its circle, and filling a fair share
+          of the part of it inside the frame, of which there must be enough (a node
+          mostly outside cannot be told from a glow or a reflection cut by the edge);
+        - a band spanning less than its circle's height, with round ends, not a
+          tube's straight ones (:meth:`_straight`), and not a bar turned from the
+          rows (a node's stripes lie along them; cut by the frame, a node's few rim
+          points may lie on a turned rectangle too, so only whole candidates);
+        - a whole outline that is no ellipse (a reflection seen obliquely).
         """
         fit = c.fit
         if fit is None:
             return "no fit"
-        if not self._good(fit, frame):
-            return "not a circle"
-        # Cut by the frame, a panel's corner leaves two straight sides that a circle
-        # follows but loosely; a node's arc stays on its circle there too.
-        cut = self._cut_by_frame(frame, c)  # left, top, right, bottom
-        if fit.inliers < self.min_inliers_at_edge and any(cut):
-            return "not a circle"
-        # A sliver along the border is too little of anything to fit its radius.
-        reach = (c.x_max + 1.0, c.y_max + 1.0, frame.w - c.x_min, frame.h - c.y_min)
-        if any(is_cut and extent < self.min_sliver_px for is_cut, extent in zip(cut, reach, strict=True)):
-            return "mostly outside the frame"
-        # Cut to half its disk or less, an arc must hold to its circle by a share of its
-        # radius alone: the absolute floor of the RMS, meant for small whole outlines,
-        # let the two straight sides of a small panel's corner pass.
-        half = fit.r + HALF_DISK_BLUR_PX
-        if fit.rms > self.max_rel_rms * fit.r and any(
-            is_cut and extent <= half for is_cut, extent in zip(cut, reach, strict=True)
-        ):
-            return "not a circle"
-        if c.sigma > max(self.max_edge_sigma, self.max_edge_sigma_rel * fit.r):
-            return "soft rim"  # a reflection or an out-of-focus glow
-        if c.sigma < self.min_edge_sigma:
-            return "rim too sharp"
-        # A node stands out of what surrounds it; a patch of texture or glare inside
-        # a bright panel only stands out of the ceiling.
-        ceiling = frame.ceiling_at(fit.cx, fit.cy)
-        if c.peak - c.local < 0.5 * (c.peak - ceiling):
-            return "inside something bright"
-        if not partial and c.xs.size < max(self.min_points, 0.5 * fit.r):
-            return "too few points"
-        # Points on both sides (unless the frame cuts that side off): a sliver of
-        # halo or the straight side of a panel fits a huge circle.
-        if not (c.x_min < fit.cx - 0.3 * fit.r or fit.cx - fit.r < 2.0):
-            return "one-sided"
-        if not (c.x_max > fit.cx + 0.3 * fit.r or fit.cx + fit.r > frame.w - 3.0):
-            return "one-sided"
-        # The candidate lies in (or in the halo just around) its circle ...
-        reach = 1.5 * fit.r + 2.0
-        if (c.x0 < fit.cx - reach or c.x1 > fit.cx + reach or c.y0 < fit.cy - reach or c.y1 > fit.cy + reach) and (
-            self._spill(c, fit, reach) > 0.15
-        ):
-            return "spills out"
-        # ... and shows a fair share of the part of it inside the frame.
-        inside = fit.r <= fit.cx <= frame.w - fit.r and fit.r <= fit.cy <= frame.h - fit.r
-        disk = math.pi * fit.r * fit.r if inside else kernels.disk_area_rows(fit.cx, fit.cy, fit.r, frame.w, frame.h)
-        spans_disk = c.y_max - c.y_min >= 1.5 * fit.r and c.xs.size >= fit.r
-        if not partial and c.area < (self.min_fill_striped if spans_disk else self.min_fill) * disk:
-            return "too little of the disk"
-        # A node mostly outside the frame cannot be told from a glow or a reflection
-        # cut by the edge (and no evaluation asks for one).
-        if not partial and not inside and disk < self.min_in_frame * math.pi * fit.r * fit.r:
-            return "mostly outside the frame"
-        # A band that spans less than the circle's height may be a tube: its ends are
-        # straight where a node's are arcs.
-        if not allow_straight and c.y_max - c.y_min < 1.6 * fit.r and self._straight(c, fit, trim=not partial):
-            return "straight ends"
-        # A node's stripes lie along the rows; a bar turned from them is a fixture
-        # (its ends, no line in x of y, pass the test above). Cut by the frame, a
-        # node's few rim points may lie on a turned rectangle too.
-        if not partial and not any(cut) and c.y_max - c.y_min < 1.6 * fit.r and self._tilted_bar(c, fit):
+        coarse = frame.coarse
+        cand = np.array(
+            [fit.cx, fit.cy, fit.r, fit.rms, fit.inliers, c.x0, c.y0, c.x1, c.y1]
+            + [c.x_min, c.x_max, c.y_min, c.y_max, c.sigma, c.peak, c.local, c.area]
+        )
+        code, bar = kernels.judge(
+            cand, c.xs, c.ys, c.label_img, c.label_array, c.scale, c.ox, c.oy,
+            coarse.ceiling, *coarse.excess.shape, coarse.scale, frame.w, frame.h, frame.rmin, frame.rmax,
+            frame.params, partial, allow_straight,
+        )  # fmt: skip
+        if bar and self._tilted_bar(c, fit):
             return "tilted bar"
-        if c.xs.size >= 3.0 * fit.r and self._elongated(c, fit):
-            return "elongated"  # a whole outline that is an ellipse: a reflection seen obliquely
-        return None
+        return kernels.REJECTIONS[code]
+
+    def judge_params(self) -> np.ndarray:
+        """The thresholds :func:`.kernels.judge` reads (its P_* indices)."""
+        return np.array(
+            [self.min_inliers, self.max_abs_rms, self.max_rel_rms, self.min_inliers_at_edge, self.min_sliver_px]
+            + [self.max_edge_sigma, self.max_edge_sigma_rel, self.min_edge_sigma, self.min_points, self.min_fill]
+            + [self.min_fill_striped, self.min_in_frame, HALF_DISK_BLUR_PX, STRAIGHT_TRIM, SOLID_BAND_ROWS],
+            np.float64,
+        )
 
     @staticmethod
     def _cut_by_frame(frame: _Frame, c: _Candidate) -> tuple[bool, bool, bool, bool]:
         """Whether the frame's left, top, right and bottom border cut the candidate."""
         return c.x0 <= 0, c.y0 <= 0, c.x1 >= frame.w, c.y1 >= frame.h
-
-    def _spill(self, c: _Candidate, fit: Fit, reach: float) -> float:
-        """Share of the candidate's pixels farther than ``reach`` from the circle's centre."""
-        return kernels.share_beyond(
-            c.label_img, c.label_array, c.scale, c.ox, c.oy, c.x0, c.y0, c.x1, c.y1, fit.cx, fit.cy, reach
-        )
-
-    @staticmethod
-    def _elongated(c: _Candidate, fit: Fit) -> bool:
-        """True when the whole outline is clearly longer one way than the other.
-
-        The camera looks straight up through a distortion-free lens, so a node's
-        outline is a circle. An ellipse leaves residuals ``≈ A·cos 2θ + B·sin 2θ``
-        around its best circle, of amplitude half the difference of its axes.
-        """
-        amp = kernels.ellipse_amplitude(c.xs, c.ys, fit.cx, fit.cy, fit.r)
-        if math.isnan(amp):
-            return False
-        if amp >= fit.r:
-            return True
-        return (fit.r + amp) / (fit.r - amp) > 1.2 + 1.5 / fit.r
 
     @staticmethod
     def _straight(c: _Candidate, fit: Fit, trim: bool = True) -> bool:
@@ -704,24 +666,10 @@ class BlobDetector:
         all of them or (``trim``, for a solid band tall enough for its circle to bend
         the middle rows by a pixel) those of its middle rows: a panel's rounded
         corners bend the ends of its sides as an arc would. The stripes of a node
-        have gaps between them, and stay judged whole."""
-        if BlobDetector._sides_straight(c.xs, c.ys, fit):
-            return True
-        span = c.y_max - c.y_min
-        # Only where the circle bends the middle rows by a pixel or more can a line tell.
-        if not trim or (0.5 - STRAIGHT_TRIM) ** 2 * span * span / (2.0 * fit.r) < 1.0:
-            return False
-        if np.unique(c.ys).size < SOLID_BAND_ROWS * (span + 1):
-            return False
-        middle = (c.ys >= c.y_min + STRAIGHT_TRIM * span) & (c.ys <= c.y_max - STRAIGHT_TRIM * span)
-        return BlobDetector._sides_straight(c.xs[middle], c.ys[middle], fit)
-
-    @staticmethod
-    def _sides_straight(xs: np.ndarray, ys: np.ndarray, fit: Fit) -> bool:
-        # Per side (left, right): inliers, RMS off their best line, RMS off the circle.
-        sides = kernels.side_straightness(xs, ys, fit.cx, fit.cy, fit.r).tolist()
-        verdicts = [line < 0.8 * circle for n, line, circle in sides if n >= 6]
-        return bool(verdicts) and all(verdicts)
+        have gaps between them, and stay judged whole (:func:`.kernels.straight_sides`)."""
+        return kernels.straight_sides(
+            c.xs, c.ys, fit.cx, fit.cy, fit.r, c.y_min, c.y_max, trim, STRAIGHT_TRIM, SOLID_BAND_ROWS
+        )
 
     def _suppress(self, frame: _Frame, found: list[Detection]) -> list[Detection]:
         """One detection per node, and, when whole nodes agree on a size, only that size.
@@ -788,6 +736,7 @@ class _Frame:
     rmin: float
     rmax: float
     coarse: CoarseMap
+    params: np.ndarray  # the detector's thresholds, as kernels.judge reads them
 
     @property
     def noise(self) -> float:

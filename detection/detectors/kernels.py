@@ -642,6 +642,127 @@ def side_straightness(xs, ys, cx, cy, r):
 
 
 @njit(cache=True)
+def _sides_straight(xs, ys, cx, cy, r):
+    """Each side's (left, right; those with 6 inliers or more, at least one) rim points
+    lie on a line clearly closer than on the circle (:func:`side_straightness`)."""
+    sides = side_straightness(xs, ys, cx, cy, r)
+    judged = 0
+    for s in range(2):
+        if sides[s, 0] >= 6:
+            judged += 1
+            if not sides[s, 1] < 0.8 * sides[s, 2]:
+                return False
+    return judged > 0
+
+
+@njit(cache=True)
+def straight_sides(xs, ys, cx, cy, r, y_min, y_max, trim, trim_share, solid_rows):
+    """Whether a candidate's rim points have straight sides (a tube's end, a panel's
+    side), as :meth:`~.blob.BlobDetector._straight` describes: all of them, or, with
+    ``trim``, those of its middle rows (``trim_share`` of its span left out at each
+    end) when it is a solid band (rim points on ``solid_rows`` of its rows) tall
+    enough for its circle to bend those rows by a pixel."""
+    if _sides_straight(xs, ys, cx, cy, r):
+        return True
+    span = y_max - y_min
+    if not trim or (0.5 - trim_share) ** 2 * span * span / (2.0 * r) < 1.0:
+        return False
+    rows = np.sort(ys)
+    distinct = 1 if rows.size else 0
+    for i in range(1, rows.size):
+        distinct += rows[i] != rows[i - 1]
+    if distinct < solid_rows * (span + 1):
+        return False
+    lo, hi = y_min + trim_share * span, y_max - trim_share * span
+    keep = (ys >= lo) & (ys <= hi)
+    return _sides_straight(xs[keep], ys[keep], cx, cy, r)
+
+
+# The reasons a candidate is not a node (``judge``'s codes; 0: it is one).
+REJECTIONS = (
+    None, "no fit", "not a circle", "mostly outside the frame", "soft rim", "rim too sharp",
+    "inside something bright", "too few points", "one-sided", "spills out", "too little of the disk",
+    "straight ends", "tilted bar", "elongated",
+)  # fmt: skip
+# judge's ``cand`` (a candidate's fit and measurements) and ``params`` (the detector's thresholds).
+(J_CX, J_CY, J_R, J_RMS, J_INLIERS, J_X0, J_Y0, J_X1, J_Y1, J_XMIN, J_XMAX, J_YMIN, J_YMAX,
+ J_SIGMA, J_PEAK, J_LOCAL, J_AREA) = range(17)  # fmt: skip
+(P_MIN_INLIERS, P_MAX_ABS_RMS, P_MAX_REL_RMS, P_MIN_INLIERS_AT_EDGE, P_MIN_SLIVER, P_MAX_SIGMA,
+ P_MAX_SIGMA_REL, P_MIN_SIGMA, P_MIN_POINTS, P_MIN_FILL, P_MIN_FILL_STRIPED, P_MIN_IN_FRAME,
+ P_HALF_DISK_BLUR, P_TRIM, P_SOLID_ROWS) = range(15)  # fmt: skip
+
+
+@njit(cache=True)
+def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w, scale, w, h, rmin, rmax, params,
+          partial, allow_straight):  # fmt: skip
+    """Why a fitted candidate is not a node (a code of REJECTIONS, 0 when it is one),
+    as :meth:`~.blob.BlobDetector._reject` reasons, in one call; and whether its
+    tilted-bar test, which needs OpenCV's rectangle, is still to be made: then the
+    code is that of the last test (elongated or not), which comes after it.
+
+    ``cand`` holds the fit and measurements (the J_* indices), ``params`` the
+    thresholds (P_*); the rim points ``xs``, ``ys``; the candidate's labels on
+    ``label_img`` (``k`` frame px a label pixel, its top-left at frame (ox, oy));
+    the coarse ceiling's blocks over a shrunk frame of ``small_h`` × ``small_w``
+    (``scale`` frame px each); the frame's size and the node radii looked for."""
+    cx, cy, r, rms, inliers = cand[J_CX], cand[J_CY], cand[J_R], cand[J_RMS], cand[J_INLIERS]
+    x0, y0, x1, y1 = int(cand[J_X0]), int(cand[J_Y0]), int(cand[J_X1]), int(cand[J_Y1])
+    x_min, x_max, y_min, y_max = cand[J_XMIN], cand[J_XMAX], cand[J_YMIN], cand[J_YMAX]
+    sigma, peak, local, area = cand[J_SIGMA], cand[J_PEAK], cand[J_LOCAL], cand[J_AREA]
+    if not (rmin <= r <= rmax) or not (
+        inliers >= params[P_MIN_INLIERS] and rms <= max(params[P_MAX_ABS_RMS], params[P_MAX_REL_RMS] * r)
+    ):
+        return 2, False
+    cut = (x0 <= 0, y0 <= 0, x1 >= w, y1 >= h)  # left, top, right, bottom
+    any_cut = cut[0] or cut[1] or cut[2] or cut[3]
+    if inliers < params[P_MIN_INLIERS_AT_EDGE] and any_cut:
+        return 2, False
+    reach = (x_max + 1.0, y_max + 1.0, w - x_min, h - y_min)
+    for i in range(4):
+        if cut[i] and reach[i] < params[P_MIN_SLIVER]:
+            return 3, False
+    half = r + params[P_HALF_DISK_BLUR]
+    if rms > params[P_MAX_REL_RMS] * r:
+        for i in range(4):
+            if cut[i] and reach[i] <= half:
+                return 2, False
+    if sigma > max(params[P_MAX_SIGMA], params[P_MAX_SIGMA_REL] * r):
+        return 4, False
+    if sigma < params[P_MIN_SIGMA]:
+        return 5, False
+    if peak - local < 0.5 * (peak - ceiling_level(ceiling, small_h, small_w, scale, cx, cy)):
+        return 6, False
+    if not partial and xs.size < max(params[P_MIN_POINTS], 0.5 * r):
+        return 7, False
+    if not (x_min < cx - 0.3 * r or cx - r < 2.0):
+        return 8, False
+    if not (x_max > cx + 0.3 * r or cx + r > w - 3.0):
+        return 8, False
+    around = 1.5 * r + 2.0
+    if (x0 < cx - around or x1 > cx + around or y0 < cy - around or y1 > cy + around) and (
+        share_beyond(label_img, labels, k, ox, oy, x0, y0, x1, y1, cx, cy, around) > 0.15
+    ):
+        return 9, False
+    inside = r <= cx <= w - r and r <= cy <= h - r
+    disk = math.pi * r * r if inside else disk_area_rows(cx, cy, r, w, h)
+    spans_disk = y_max - y_min >= 1.5 * r and xs.size >= r
+    if not partial and area < (params[P_MIN_FILL_STRIPED] if spans_disk else params[P_MIN_FILL]) * disk:
+        return 10, False
+    if not partial and not inside and disk < params[P_MIN_IN_FRAME] * math.pi * r * r:
+        return 3, False
+    band = y_max - y_min < 1.6 * r
+    if not allow_straight and band:
+        if straight_sides(xs, ys, cx, cy, r, y_min, y_max, not partial, params[P_TRIM], params[P_SOLID_ROWS]):
+            return 11, False
+    bar = not partial and not any_cut and band
+    if xs.size >= 3.0 * r:
+        amp = ellipse_amplitude(xs, ys, cx, cy, r)
+        if not math.isnan(amp) and (amp >= r or (r + amp) / (r - amp) > 1.2 + 1.5 / r):
+            return 13, bar
+    return 0, bar
+
+
+@njit(cache=True)
 def _side_distance(x, y, cx, cy, cos_t, sin_t, half_w, half_h):
     """Distance of (x, y) to the nearer side line of a rectangle centred on (cx, cy),
     its sides turned by the angle of ``cos_t``, ``sin_t``."""
@@ -754,6 +875,10 @@ def warm_up() -> None:
     rectangle_and_circle_rms(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     tilted_panels(np.zeros((2, 2), np.int32), np.zeros((1, 5), np.int32), np.zeros(1, np.intp), 1.5, 0.2, 1.0, 0.0, 0.8)
     side_straightness(points, points, 0.0, 0.0, 1.0)
+    straight_sides(points, points, 0.0, 0.0, 1.0, 0.0, 1.0, True, 0.2, 0.9)
+    small_blocks = np.zeros((2, 2), np.uint8)
+    judge(np.zeros(17), points, points, labels_img, labels, 4, 0, 0, small_blocks, 2, 2, 4, 8, 8, 4.0, 10.0,
+          np.zeros(15), False, False)  # fmt: skip
     disk_area_rows(4.0, 4.0, 2.0, 8, 8)
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
     neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)

@@ -677,3 +677,73 @@ def test_the_pulse_train_fit_recovers_the_period_of_its_own_model(p):
     fitted, cost = fk.fit_pulse_train(prof, 1.5, 1.03 * p[0], np.arange(6) / 6.0, np.array([0.3, 0.7]), 8, 60)
     assert fitted[0] == pytest.approx(p[0], rel=2e-3)
     assert cost < 1e-3 * np.sum((prof - prof.mean()) ** 2)
+
+
+def _judged(change=None, xs=None, ys=None, partial=False, allow_straight=False, glow=False):
+    """:func:`kernels.judge` on a whole node of radius 20 at (100, 100) in a 640×480
+    frame (its rim points on the circle, its disk its own label, or with ``glow`` a
+    square twice as wide round it), ``change`` applied."""
+    from detection.detectors.blob import BlobDetector
+
+    t = np.linspace(0.0, 2 * np.pi, 80, endpoint=False)
+    xs = 100 + 20 * np.cos(t) if xs is None else xs
+    ys = 100 + 20 * np.sin(t) if ys is None else ys
+    yy, xx = np.mgrid[0:480, 0:640]
+    label_img = (np.hypot(xx - 100, yy - 100) <= 20).astype(np.int32)
+    if glow:
+        label_img[60:141, 60:141] = 1
+    cand = np.array(
+        [100.0, 100.0, 20.0, 0.2, 1.0, 79, 79, 122, 122, xs.min(), xs.max(), ys.min(), ys.max(), 1.2, 200, 30, 1250]
+    )
+    for index, value in (change or {}).items():
+        cand[index] = value
+    ceiling = np.full((15, 20), 30, np.uint8)  # blocks of 32 px over a 160 × 120 shrunk frame
+    params = BlobDetector().judge_params()
+    code, bar = kernels.judge(
+        cand, xs, ys, label_img, np.array([1], np.int32), 1, 0, 0, ceiling, 120, 160, 4, 640, 480, 4.0, 144.0,
+        params, partial, allow_straight,
+    )  # fmt: skip
+    return kernels.REJECTIONS[code], bar
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ({}, None),
+        ({kernels.J_R: 150.0}, "not a circle"),  # larger than any node
+        ({kernels.J_INLIERS: 0.5}, "not a circle"),
+        ({kernels.J_RMS: 2.0}, "not a circle"),
+        ({kernels.J_X0: 0, kernels.J_INLIERS: 0.8}, "not a circle"),  # cut by the frame, loosely on its circle
+        ({kernels.J_X0: 0, kernels.J_XMAX: 3.0}, "mostly outside the frame"),  # a sliver
+        ({kernels.J_SIGMA: 3.0}, "soft rim"),
+        ({kernels.J_SIGMA: 0.5}, "rim too sharp"),
+        ({kernels.J_LOCAL: 190.0}, "inside something bright"),
+        ({kernels.J_XMIN: 99.0}, "one-sided"),
+        ({kernels.J_XMAX: 101.0}, "one-sided"),
+        ({kernels.J_X1: 200}, None),  # its box reaches far beyond the circle, but none of its pixels
+        ({kernels.J_AREA: 200}, "too little of the disk"),
+        ({kernels.J_AREA: 200, kernels.J_YMIN: 95.0}, "too little of the disk"),  # not all its rows: a stricter share
+    ],
+)
+def test_the_compiled_verdict_gives_each_reason(change, reason):
+    assert _judged(change)[0] == reason
+
+
+def test_the_compiled_verdict_refuses_a_glow_reaching_beyond_the_circle():
+    box = {kernels.J_X0: 60, kernels.J_Y0: 60, kernels.J_X1: 141, kernels.J_Y1: 141}
+    assert _judged(box, glow=True)[0] == "spills out"
+    assert _judged(box)[0] is None
+
+
+def test_the_compiled_verdict_tells_straight_ends_bars_and_ellipses():
+    # A band of 10 rows whose sides are straight: a tube's end, unless straight ends are allowed.
+    ys = np.repeat(np.arange(95.0, 105.0), 2)
+    xs = np.tile([81.0, 119.0], 10)
+    band = {kernels.J_YMIN: 95.0, kernels.J_YMAX: 104.0, kernels.J_AREA: 400}
+    assert _judged(band, xs=xs, ys=ys)[0] == "straight ends"
+    reason, bar = _judged(band, xs=xs, ys=ys, allow_straight=True)
+    assert reason is None and bar  # a whole band: its tilted-bar test is the caller's
+    assert not _judged(band, xs=xs, ys=ys, allow_straight=True, partial=True)[1]
+    # A whole outline 1.5 times as wide as high: an oblique reflection.
+    t = np.linspace(0.0, 2 * np.pi, 80, endpoint=False)
+    assert _judged(xs=100 + 24 * np.cos(t), ys=100 + 16 * np.sin(t))[0] == "elongated"
