@@ -16,7 +16,7 @@ import numpy as np
 from detection import fingerprint
 from detection.camera import Camera
 from detection.detectors import Detector, get_detector, kernels
-from detection.detectors.base import Detection, LazyGray, without_ipp
+from detection.detectors.base import Detection, LazyGray
 from detection.detectors.kernels import kth_smallest_u8
 from detection.fingerprint import read_stripes
 from detection.identify import Tolerance, identify
@@ -90,13 +90,12 @@ def process_frame(
         step = max(8, int(math.sqrt(h * w / 40_000)))  # some 40 000 samples at most
         sample = gray.sparse(step)
         background = float(kth_smallest_u8(sample, sample.size // 2))
-        with without_ipp():  # small regions: IPP's dispatch would cost more than the work
-            for d in detections:
-                reading = read_stripes(gray, d, cam, background)
-                d.fingerprint = reading.fingerprint
-                d.fingerprint_reason = reading.reason
-                if reading.duty_range is not None:
-                    d.extra["duty_range"] = reading.duty_range
+        for d in detections:
+            reading = read_stripes(gray, d, cam, background)
+            d.fingerprint = reading.fingerprint
+            d.fingerprint_reason = reading.reason
+            if reading.duty_range is not None:
+                d.extra["duty_range"] = reading.duty_range
     pose = None
     if nodes:
         identify(detections, nodes, tolerance)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import cv2
@@ -144,21 +142,23 @@ class LazyGray:
         return green_block_means(self.image)
 
 
-@contextmanager
-def without_ipp() -> Iterator[None]:
+class without_ipp:  # noqa: N801 (a context manager, named as contextlib's are)
     """OpenCV with Intel IPP switched off for the calling thread, restored after.
 
     IPP pays off on large images, but its dispatch costs some 10 µs a call to the
     element-wise and morphology functions, far more than their work on the small
     images and regions a detector handles after its one full-frame pass. OpenCV
-    keeps the setting per thread, so other callers are not affected.
+    keeps the setting per thread, so other callers are not affected. (A class, not
+    a generator: entered once a frame, a generator's machinery cost more than the
+    two calls it wraps.)
     """
-    was = cv2.ipp.useIPP()
-    cv2.ipp.setUseIPP(False)
-    try:
-        yield
-    finally:
-        cv2.ipp.setUseIPP(was)
+
+    def __enter__(self) -> None:
+        self._was = cv2.ipp.useIPP()
+        cv2.ipp.setUseIPP(False)
+
+    def __exit__(self, *exc: object) -> None:
+        cv2.ipp.setUseIPP(self._was)
 
 
 def default_radius_range(width: int, height: int) -> tuple[float, float]:

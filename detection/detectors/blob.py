@@ -135,8 +135,9 @@ class _Candidate:
     y1: int
     scale: int = 1  # frame pixels per label_img pixel
     area: int = 0  # frame pixels of its mask
-    xs: np.ndarray = field(default_factory=lambda: np.empty(0))  # its rim points
-    ys: np.ndarray = field(default_factory=lambda: np.empty(0))
+    # Its rim points: the shared empty array until measured (replaced, never written to).
+    xs: np.ndarray = field(default_factory=lambda: NO_POINTS)
+    ys: np.ndarray = field(default_factory=lambda: NO_POINTS)
     x_min: float = 0.0  # the rim points' extent
     x_max: float = 0.0
     y_min: float = 0.0
@@ -347,25 +348,23 @@ class BlobDetector:
         Each row is searched only near the candidate's own pixels in it (MARGIN px
         beyond them; farther pixels read as the local background), so a neighbour in
         the same row cannot lend it an edge. The windows of all candidates (which
-        share one label image) are laid end to end in one flat array; smoothing and
+        share one label image) are read in place in the gray frame; smoothing and
         masking, the rows, the fits and the blur estimates are one call of a compiled
         kernel (:func:`.kernels.measure_windows`) for all of them.
         """
-        gray, w = frame.gray, frame.w
+        w = frame.w
         if not cands:
             return
-        grays, boxes, labels, label_starts = [], [], [], [0]
+        boxes, labels, label_starts = [], [], [0]
         for c in cands:
             x0, y0 = max(0, c.x0 - MARGIN), max(0, c.y0 - MARGIN)
-            x1, y1 = min(w, c.x1 + MARGIN), min(frame.h, c.y1 + MARGIN)
-            grays.append(gray[y0:y1, x0:x1].ravel())
-            boxes.append((x0, y0, x1 - x0, y1 - y0))
+            boxes.append((x0, y0, min(w, c.x1 + MARGIN) - x0, min(frame.h, c.y1 + MARGIN) - y0))
             labels.extend(c.labels)
             label_starts.append(len(labels))
         box = np.ascontiguousarray(np.array(boxes, np.intp).T)  # one row per field, contiguous
         first = cands[0]  # the candidates of one call share their label image
         local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(
-            np.concatenate(grays), box[0], box[1], box[2], box[3],
+            frame.gray_in(boxes), box[0], box[1], box[2], box[3],
             first.label_img, np.array(labels, np.int32), np.array(label_starts, np.intp),
             first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
             max(self.min_contrast_dn, 4 * frame.noise, floor), w, STEP, cut, 1,
@@ -737,6 +736,7 @@ class _Frame:
     rmax: float
     coarse: CoarseMap
     params: np.ndarray  # the detector's thresholds, as kernels.judge reads them
+    canvas: np.ndarray | None = None  # a colour frame's windows, converted (gray_in)
 
     @property
     def noise(self) -> float:
@@ -748,6 +748,20 @@ class _Frame:
 
     def ceiling_at(self, x: float, y: float) -> float:
         return self.coarse.ceiling_at(x, y)
+
+    def gray_in(self, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
+        """A frame-sized gray image (C-contiguous) whose pixels are the frame's gray
+        levels at least inside ``boxes`` (x, y, w, h): the gray frame itself, or for a
+        colour frame (converted only where it is read) a canvas with those windows
+        converted into it."""
+        full = self.gray.full
+        if full is not None:
+            return full
+        if self.canvas is None:
+            self.canvas = np.empty((self.h, self.w), np.uint8)
+        for x, y, bw, bh in boxes:
+            self.canvas[y : y + bh, x : x + bw] = self.gray[y : y + bh, x : x + bw]
+        return self.canvas
 
 
 def _turn_from_axes(angle_deg: float) -> float:

@@ -32,16 +32,18 @@ F32 = np.float32
 
 
 @njit(cache=True)
-def window_background_and_mask(roi, smooth, label_img, labels, k, ox, oy, x0, y0, reach, fallback):
+def window_background_and_mask(frame, smooth, label_img, labels, k, ox, oy, x0, y0, reach, fallback):
     """The local background of a candidate's window (the value at the lower quarter
-    of its border pixels in ``roi``, or ``fallback`` with fewer than 8 of them), and
+    of its border pixels in ``frame``, or ``fallback`` with fewer than 8 of them), and
     ``smooth`` set to it, in place, outside the candidate's own pixels widened by
     ``reach`` frame px along rows (a whole label pixel at a time).
 
-    The window is the frame region [x0, x0 + width) × [y0, y0 + height); labels are
-    read on ``label_img`` (``k`` frame px per its pixel, its top-left at frame (ox, oy)).
+    The window is the frame region [x0, x0 + width) × [y0, y0 + height) of
+    ``smooth``'s shape; labels are read on ``label_img`` (``k`` frame px per its
+    pixel, its top-left at frame (ox, oy)).
     """
-    hh, ww = roi.shape
+    hh, ww = smooth.shape
+    roi = frame[y0 : y0 + hh, x0 : x0 + ww]  # its border only is read
     nb = 2 * ww + 2 * max(hh - 2, 0)  # as the top, bottom, left, right lines list them
     local = fallback
     if nb >= 8:
@@ -125,12 +127,15 @@ def _reflect_101(i, n):
 
 
 @njit(cache=True)
-def gaussian5(roi, taps, out):
-    """``roi`` (8-bit) filtered by the separable 5-tap kernel ``taps`` (float32, symmetric)
-    along rows then columns, borders reflected (BORDER_REFLECT_101), into ``out``
-    (float32): what ``cv2.sepFilter2D(roi, cv2.CV_32F, taps, taps)`` gives, to within
-    float32 rounding (about 1e-7 relative)."""
-    h, w = roi.shape
+def gaussian5(frame, x0, y0, taps, out):
+    """The window of ``frame`` (8-bit, C-contiguous) at (x0, y0) of ``out``'s shape,
+    filtered by the separable 5-tap kernel ``taps`` (float32, symmetric) along rows
+    then columns, borders reflected (BORDER_REFLECT_101), into ``out`` (float32): what
+    ``cv2.sepFilter2D(roi, cv2.CV_32F, taps, taps)`` gives, to within float32
+    rounding (about 1e-7 relative). The window is read in place, its rows as the
+    frame's (a view of it would hide their unit stride, which the loops need to
+    vectorise)."""
+    h, w = out.shape
     k0, k1, k2 = taps[0], taps[1], taps[2]
     # Each row converted once into a buffer padded by its reflected borders, and the
     # row pass written between two reflected rows each side, so both inner loops
@@ -139,11 +144,11 @@ def gaussian5(roi, taps, out):
     pad = np.empty(w + 4, np.float32)
     tmp = np.empty((h + 4, w), np.float32)
     for y in range(h):
-        row = roi[y]
+        row = frame[y0 + y]
         for x in range(w):
-            pad[x + 2] = F32(row[x])
+            pad[x + 2] = F32(row[x0 + x])
         for x in (-2, -1, w, w + 1):
-            pad[x + 2] = F32(row[_reflect_101(x, w)])
+            pad[x + 2] = F32(row[x0 + _reflect_101(x, w)])
         dst = tmp[y + 2]
         for x in range(w):
             dst[x] = pad[x + 2] * k2 + (pad[x + 1] + pad[x + 3]) * k1 + (pad[x] + pad[x + 4]) * k0
@@ -161,7 +166,7 @@ def smooth_and_mask_windows(
     gray, box_x0, box_y0, box_w, box_h, label_img, label_values, label_starts, k, ox, oy, reach, fallback, taps
 ):
     """The levels every candidate's rows are read on, for all candidates at once:
-    each window's gray levels (``gray``: the windows' pixels end to end, row by row)
+    each window of the frame ``gray`` (8-bit, C-contiguous; read in place)
     smoothed by :func:`gaussian5`, then set to the window's local background outside
     the candidate's own pixels (see :func:`window_background_and_mask`; candidate c's
     labels are ``label_values[label_starts[c]:label_starts[c + 1]]``).
@@ -169,17 +174,19 @@ def smooth_and_mask_windows(
     Returns the smoothed windows end to end (float32) and each window's background.
     """
     count = box_x0.size
-    v = np.empty(gray.size, np.float32)
+    total = 0
+    for c in range(count):
+        total += box_h[c] * box_w[c]
+    v = np.empty(total, np.float32)
     local = np.empty(count)
     pos = 0
     for c in range(count):
         h, w = box_h[c], box_w[c]
-        roi = gray[pos : pos + h * w].reshape(h, w)
         smooth = v[pos : pos + h * w].reshape(h, w)
-        gaussian5(roi, taps, smooth)
+        gaussian5(gray, box_x0[c], box_y0[c], taps, smooth)
         labels = label_values[label_starts[c] : label_starts[c + 1]]
         local[c] = window_background_and_mask(
-            roi, smooth, label_img, labels, k, ox, oy, box_x0[c], box_y0[c], reach, fallback
+            gray, smooth, label_img, labels, k, ox, oy, box_x0[c], box_y0[c], reach, fallback
         )
         pos += h * w
     return v, local
@@ -863,8 +870,8 @@ def warm_up() -> None:
     labels = np.ones(1, np.int32)
     taps = np.array([0.1, 0.2, 0.4, 0.2, 0.1], np.float32)
     measure_windows(  # the four measuring stages, compiled into it
-        np.zeros(64, np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0, taps,
-        18.0, 32, 4, 0.5, 1,
+        np.zeros((16, 16), np.uint8), x0, y0, w, h, labels_img, labels, np.array([0, 1], np.intp), 4, 0, 0, 4, 0.0,
+        taps, 18.0, 32, 4, 0.5, 1,
     )  # fmt: skip
     own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)
     share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)

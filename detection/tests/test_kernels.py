@@ -136,7 +136,9 @@ def test_window_mask_and_background_match_the_numpy_reference(seed):
     want = smooth.copy()
     mask = ref.own_mask_reference(labels_img, labels, k, ox, oy, x0, y0, x0 + ww, y0 + hh, 4)
     np.copyto(want, np.float32(want_local), where=mask == 0)
-    got_local = kernels.window_background_and_mask(roi, smooth, labels_img, labels, k, ox, oy, x0, y0, 4, fallback)
+    frame = rng.integers(0, 256, (y0 + hh + 3, x0 + ww + 5)).astype(np.uint8)
+    frame[y0 : y0 + hh, x0 : x0 + ww] = roi  # read in place
+    got_local = kernels.window_background_and_mask(frame, smooth, labels_img, labels, k, ox, oy, x0, y0, 4, fallback)
     assert got_local == want_local
     np.testing.assert_array_equal(smooth, want)
 
@@ -419,8 +421,12 @@ def test_the_window_smoothing_matches_opencv(shape):
     roi = rng.integers(0, 256, shape).astype(np.uint8)
     roi[0] = 255  # a saturated row
     out = np.empty(shape, np.float32)
-    kernels.gaussian5(roi, RIM_TAPS, out)
+    kernels.gaussian5(roi, 0, 0, RIM_TAPS, out)
     np.testing.assert_allclose(out, cv2.sepFilter2D(roi, cv2.CV_32F, RIM_TAPS, RIM_TAPS), rtol=1e-6, atol=1e-4)
+    frame = np.pad(roi, ((3, 2), (5, 1)))  # the window read in place in a larger frame
+    inside = np.empty(shape, np.float32)
+    kernels.gaussian5(frame, 5, 3, RIM_TAPS, inside)
+    np.testing.assert_array_equal(inside, out)
 
 
 def test_all_windows_at_once_match_one_window_at_a_time():
@@ -429,12 +435,11 @@ def test_all_windows_at_once_match_one_window_at_a_time():
     gray = rng.integers(0, 256, (160, 200)).astype(np.uint8)
     boxes = [(0, 0, 30, 20), (40, 8, 25, 33), (150, 100, 50, 60)]  # the first on the frame's corner
     labels = [[1], [2, 4], [3]]
-    flat = np.concatenate([gray[y : y + h, x : x + w].ravel() for x, y, w, h in boxes])
     box = np.ascontiguousarray(np.array(boxes, np.intp).T)
     starts = np.array([0, 1, 3, 4], np.intp)
     values = np.array([1, 2, 4, 3], np.int32)
     v, local = kernels.smooth_and_mask_windows(
-        flat, box[0], box[1], box[2], box[3], labels_img, values, starts, 4, 0, 0, 4, 21.0, RIM_TAPS
+        gray, box[0], box[1], box[2], box[3], labels_img, values, starts, 4, 0, 0, 4, 21.0, RIM_TAPS
     )
     pos = 0
     for (x, y, w, h), own, got_local in zip(boxes, labels, local, strict=True):
@@ -550,12 +555,11 @@ def test_the_fused_measurement_is_its_four_stages():
     labels_img = rng.integers(0, 3, (40, 50)).astype(np.int32)
     gray = rng.integers(0, 256, (160, 200)).astype(np.uint8)
     boxes = [(10, 10, 40, 30), (90, 40, 36, 44)]
-    flat = np.concatenate([gray[y : y + h, x : x + w].ravel() for x, y, w, h in boxes])
     box = np.ascontiguousarray(np.array(boxes, np.intp).T)
     labels, starts = np.array([1, 2], np.int32), np.array([0, 1, 2], np.intp)
     common = (labels_img, labels, starts, 4, 0, 0, 4, 21.0, RIM_TAPS)
-    local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(flat, *box, *common, 18.0, 200, 4, 0.5, 1)
-    v, want_local = kernels.smooth_and_mask_windows(flat, *box, *common)
+    local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(gray, *box, *common, 18.0, 200, 4, 0.5, 1)
+    v, want_local = kernels.smooth_and_mask_windows(gray, *box, *common)
     want_peaks, want_xs, want_ys, blur, group = kernels.rim_points(v, *box, want_local, 18.0, 200, 4, 0.5)
     want_rows, want_has = kernels.fit_circles_grouped(want_xs, want_ys, group, 2, 1)
     want_rim = kernels.rim_blur_and_extent(want_xs, want_ys, blur, group, 2, want_rows, want_has)
