@@ -243,11 +243,9 @@ def read_stripes(
     # The periodogram on a grid 8 times finer than 1/n (zero-padded FFT), its
     # harmonic sum's peak (bin k gets + 1/2 of bin 2k and + 1/3 of bin 3k, folded
     # back past the Nyquist limit on a long profile), refined, its octave checked.
-    size = 1 << int(math.ceil(math.log2(8 * n)))
     f, explained, explained_at_half, total, refined = stripe_period(
-        np.fft.rfft(y, size), y, size, _aliased(n), REFINE_OFFSETS,
-        0.8 * MIN_PERIODS, OCTAVE_MIN_PERIODS, OCTAVE_RESIDUAL_SHARE, PEAK_MAX_FREQUENCY,
-    )  # fmt: skip
+        y, _aliased(n), REFINE_OFFSETS, 0.8 * MIN_PERIODS, OCTAVE_MIN_PERIODS, OCTAVE_RESIDUAL_SHARE, PEAK_MAX_FREQUENCY
+    )
     if f < 0:
         return StripeReading(None, "too_few_periods")
     if not refined:  # the peak shows too few periods to fit

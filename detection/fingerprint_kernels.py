@@ -4,8 +4,8 @@ Why compiled: a node's row profile is a few dozen to a few hundred values, and o
 the target machines each NumPy call costs one to a few microseconds whatever its
 size, so reading a fingerprint was dozens of calls' overhead, not arithmetic.
 Each kernel here is one stage of the reading as one call: the row profile, its
-levels and quadratic detrend, the harmonic-weighted periodogram peak (the FFT
-itself stays in NumPy), the least-squares 3-harmonic refinement (every grid
+levels and quadratic detrend, the harmonic-weighted periodogram peak (NumPy's
+FFT, which rocket-fft compiles in), the least-squares 3-harmonic refinement (every grid
 frequency's 9×9 normal equations solved in place), the duty / squareness
 counts, and the model fits of a short profile (a clipped one's sensor model, an
 unclipped one's pulse train) by Levenberg-Marquardt least squares. The maths and
@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import rocket_fft  # noqa: F401 (registers np.fft for numba: pocketfft, as NumPy's own FFT)
 from numba import njit
 
 
@@ -392,12 +393,11 @@ def stripe_levels(prof, first, cy, radius, height, clipped_reach, model_reach, s
 
 
 @njit(cache=True)
-def stripe_period(
-    spectrum, y, size, aliased, offsets, least_periods, octave_min_periods, octave_share, peak_max
-):  # fmt: skip
-    """The period search of a detrended profile ``y`` (``spectrum``: its rFFT
-    zero-padded to ``size``), in one call: the harmonic-weighted periodogram's peak
-    (:func:`harmonic_peak`), refined by the 3-harmonic fit (:func:`refine_frequency`),
+def stripe_period(y, aliased, offsets, least_periods, octave_min_periods, octave_share, peak_max):
+    """The period search of a detrended profile ``y``, in one call: the
+    harmonic-weighted periodogram's peak on a grid 8 times finer than 1/n (the
+    profile's rFFT zero-padded; :func:`harmonic_peak`), refined by the 3-harmonic
+    fit (:func:`refine_frequency`),
     then, with ``octave_min_periods`` periods or more in view, moved an octave where
     that leaves at most ``octave_share`` of the other's unexplained variance
     (half the frequency; or twice it, where the rows fold it above the peak search's
@@ -406,7 +406,8 @@ def stripe_period(
     periods), the variance its fit explains, the most half of it explains, ``y``'s
     variance, and whether the fit ran (the three variances are 0 when not)."""
     n = y.size
-    f = harmonic_peak(spectrum, n, size, aliased)
+    size = 1 << int(math.ceil(math.log2(8 * n)))
+    f = harmonic_peak(np.fft.rfft(y, size), n, size, aliased)
     if f < 0 or f * n < least_periods:
         return f, 0.0, 0.0, 0.0, False
     basis = quadratic_basis(n)
@@ -438,7 +439,7 @@ def warm_up() -> None:
         chord_means_colour(np.zeros((n, 4, channels), np.uint8), False, 0, n, 2.0, 2.0, float(n), 0.6)
     prof = np.arange(float(n))
     _, _, _, _, _, lo, hi, y, _ = stripe_levels(prof, first, 6.0, 5.0, n, 0.8, 0.92, 235.0, 0.15)
-    stripe_period(np.fft.rfft(y, 8 * n), y, 8 * n, False, np.ones(5), 1.6, 6.0, 0.5, 0.45)
+    stripe_period(y, False, np.ones(5), 1.6, 6.0, 0.5, 0.45)
     duty_and_squareness(prof, 2, lo, hi)
     one = np.ones(1)
     fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1, 0, n)

@@ -414,11 +414,11 @@ def test_a_long_profile_is_not_read_an_octave_up_where_the_rows_fold_a_harmonic(
     spectrum = np.fft.rfft(y, size)
     peak = harmonic_peak(spectrum, n, size, True)
     assert peak == pytest.approx(2.0 / 4.959, rel=0.01)  # twice the frequency
-    search = (size, True, REFINE_OFFSETS, 1.6, fingerprint.OCTAVE_MIN_PERIODS)
-    f, *_, refined = stripe_period(spectrum, y, *search, fingerprint.OCTAVE_RESIDUAL_SHARE, 0.45)
+    search = (True, REFINE_OFFSETS, 1.6, fingerprint.OCTAVE_MIN_PERIODS)
+    f, *_, refined = stripe_period(y, *search, fingerprint.OCTAVE_RESIDUAL_SHARE, 0.45)
     assert refined and f == pytest.approx(1.0 / 4.959, rel=0.01)
     # Without the octave check, the refined peak: an octave up.
-    f, *_ = stripe_period(spectrum, y, *search, 0.0, 0.45)
+    f, *_ = stripe_period(y, *search, 0.0, 0.45)
     assert f == refine_frequency(y, basis, peak, REFINE_OFFSETS, True)[0]
 
 

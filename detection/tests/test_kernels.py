@@ -22,6 +22,7 @@ from detection.fingerprint_kernels import (
     quadratic_basis,
     refine_frequency,
     stripe_levels,
+    stripe_period,
 )
 from detection.tests import numpy_reference as ref
 
@@ -325,6 +326,12 @@ def test_fingerprint_stages_match_the_numpy_reference(index, aliased):
         got = refine_frequency(y, quadratic_basis(n), f, REFINE_OFFSETS, aliased)
         np.testing.assert_allclose(got[:3], ref.refine_reference(y, f, aliased=aliased), rtol=1e-7)
         assert got[3] == pytest.approx(float(y @ y))
+        # The period search in one call, its FFT compiled in (no octave check): the same,
+        # but for the last bits of the FFT (rocket-fft's pocketfft plans, not NumPy's).
+        *search, refined = stripe_period(y, aliased, REFINE_OFFSETS, 0.0, np.inf, 0.5, 0.45)
+        assert refined and search == pytest.approx(got, rel=1e-12)
+    else:
+        assert stripe_period(y, aliased, REFINE_OFFSETS, 0.0, np.inf, 0.5, 0.45)[0] == f
     span = max(2, n // 2)
     mid, z = 0.5 * (lo + hi), (prof - lo) / max(hi - lo, 1e-6)
     assert duty_and_squareness(prof, span, lo, hi) == pytest.approx(
