@@ -671,58 +671,36 @@ class BlobDetector:
         )
 
     def _suppress(self, frame: _Frame, found: list[Detection]) -> list[Detection]:
-        """One detection per node, and, when whole nodes agree on a size, only that size.
+        """One detection per node, and, when whole nodes agree on a size, only that size
+        (one compiled call, :func:`.kernels.suppress`).
 
-        All nodes of a testbed are the same luminaire under the same ceiling, so they
-        share one radius in a frame; a panel or tube end that passed as a circle does not.
+        Best score first, one detection per centre; a circle lying inside a larger one
+        is one stripe of that node fitted alone; two nodes' disks never overlap (the
+        luminaires stand apart): of two circles overlapping by more than a sliver, one
+        is a stripe group of the other's node. And all nodes of a testbed are the same
+        luminaire under the same ceiling, so they share one radius in a frame; a panel
+        or tube end that passed as a circle does not.
         """
-        found.sort(key=lambda d: -d.score)
-        kept: list[Detection] = []
-        for d in found:
-            if all(math.hypot(d.cx - k.cx, d.cy - k.cy) > 0.7 * max(d.radius, k.radius) for k in kept):
-                kept.append(d)
-        # A circle lying inside a larger one is one stripe of that node fitted alone.
-        kept = [
-            d
-            for d in kept
-            if not any(
-                k is not d and k.radius > d.radius and math.hypot(d.cx - k.cx, d.cy - k.cy) + d.radius <= 1.2 * k.radius
-                for k in kept
-            )
-        ]
-        # Two nodes' disks never overlap (the luminaires stand apart): of two circles
-        # overlapping by more than a sliver, one is a stripe group of the other's node.
-        apart: list[Detection] = []
-        for d in kept:
-            if all(math.hypot(d.cx - k.cx, d.cy - k.cy) > OVERLAP * (d.radius + k.radius) for k in apart):
-                apart.append(d)
-        kept = apart
-        if not self.same_size_nodes:
-            return kept
-        ref = self._node_size(frame, kept)
-        if ref is not None:
-            kept = [d for d in kept if abs(d.radius - ref) <= self.size_tolerance * ref]
-        return kept
+        if not found:
+            return []
+        kept = kernels.suppress(
+            _properties(found), frame.w, frame.h, self.same_size_nodes, self.size_tolerance, OVERLAP, WHOLE_NODE_POINTS
+        )
+        return [found[i] for i in kept.tolist()]
 
     @staticmethod
     def _node_size(frame: _Frame, found: list[Detection], single: bool = False) -> float | None:
         """The radius whole nodes of the frame agree on (at least two within 10 %, or
-        with ``single`` one fully outlined node), or None."""
-        w, h = frame.w, frame.h
-        inside = [
-            d
-            for d in found
-            if d.extra["points"] >= WHOLE_NODE_POINTS * d.radius
-            and d.radius <= d.cx <= w - d.radius
-            and d.radius <= d.cy <= h - d.radius
-        ]
-        if len(inside) < 2:
-            # One node whose whole outline was read still sets the size for bands.
-            one = inside[0] if single and inside else None
-            return one.radius if one is not None and one.extra["points"] >= 3.0 * one.radius else None
-        whole = [d.radius for d in inside]
-        ref = sorted(whole)[len(whole) // 2]
-        return ref if sum(abs(r - ref) <= 0.1 * ref for r in whole) >= 2 else None
+        with ``single`` one fully outlined node), or None (:func:`.kernels.node_size`)."""
+        if not found:
+            return None
+        size = kernels.node_size(_properties(found), np.arange(len(found)), frame.w, frame.h, single, WHOLE_NODE_POINTS)
+        return None if math.isnan(size) else size
+
+
+def _properties(found: list[Detection]) -> np.ndarray:
+    """The detections' centre, radius, score and rim points, a row each, for the kernels."""
+    return np.array([(d.cx, d.cy, d.radius, d.score, d.extra["points"]) for d in found], np.float64)
 
 
 @dataclass

@@ -770,6 +770,90 @@ def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w,
 
 
 @njit(cache=True)
+def node_size(props, idx, w, h, single, whole_points):
+    """The radius the whole nodes among ``props[idx]`` agree on (rows: cx, cy, r,
+    score, rim points), as :meth:`~.blob.BlobDetector._node_size` describes; NaN for none."""
+    inside = np.empty(idx.size)
+    m = 0
+    first = -1
+    for i in idx:
+        cx, cy, r, points = props[i, 0], props[i, 1], props[i, 2], props[i, 4]
+        if points >= whole_points * r and r <= cx <= w - r and r <= cy <= h - r:
+            inside[m] = r
+            m += 1
+            if first < 0:
+                first = i
+    if m < 2:
+        if single and m == 1 and props[first, 4] >= 3.0 * props[first, 2]:
+            return props[first, 2]
+        return np.nan
+    whole = np.sort(inside[:m])
+    ref = whole[m // 2]
+    near = 0
+    for i in range(m):
+        near += abs(whole[i] - ref) <= 0.1 * ref
+    return ref if near >= 2 else np.nan
+
+
+@njit(cache=True)
+def suppress(props, w, h, same_size, size_tolerance, overlap, whole_points):
+    """Which detections (rows of ``props``: cx, cy, r, score, rim points) are kept, in
+    order, as :meth:`~.blob.BlobDetector._suppress` describes: best score first, one
+    per centre, none inside a larger circle, no two overlapping by more than
+    ``overlap`` of their radii's sum, and with ``same_size`` only those of the
+    whole nodes' common radius (within ``size_tolerance`` of it)."""
+    n = props.shape[0]
+    order = np.argsort(-props[:, 3], kind="mergesort")  # stable, as Python's sort
+    cx, cy, r = props[:, 0], props[:, 1], props[:, 2]
+    kept = np.empty(n, np.intp)
+    m = 0
+    for i in order:
+        alone = True
+        for j in kept[:m]:
+            if not math.hypot(cx[i] - cx[j], cy[i] - cy[j]) > 0.7 * max(r[i], r[j]):
+                alone = False
+                break
+        if alone:
+            kept[m] = i
+            m += 1
+    whole = np.empty(m, np.intp)  # none lying inside a larger circle: a stripe of that node fitted alone
+    q = 0
+    for i in kept[:m]:
+        within = False
+        for j in kept[:m]:
+            if j != i and r[j] > r[i] and math.hypot(cx[i] - cx[j], cy[i] - cy[j]) + r[i] <= 1.2 * r[j]:
+                within = True
+                break
+        if not within:
+            whole[q] = i
+            q += 1
+    apart = np.empty(q, np.intp)
+    m = 0
+    for i in whole[:q]:
+        clear = True
+        for j in apart[:m]:
+            if not math.hypot(cx[i] - cx[j], cy[i] - cy[j]) > overlap * (r[i] + r[j]):
+                clear = False
+                break
+        if clear:
+            apart[m] = i
+            m += 1
+    apart = apart[:m].copy()
+    if not same_size:
+        return apart
+    ref = node_size(props, apart, w, h, False, whole_points)
+    if math.isnan(ref):
+        return apart
+    out = np.empty(m, np.intp)
+    q = 0
+    for i in apart:
+        if abs(r[i] - ref) <= size_tolerance * ref:
+            out[q] = i
+            q += 1
+    return out[:q].copy()
+
+
+@njit(cache=True)
 def _side_distance(x, y, cx, cy, cos_t, sin_t, half_w, half_h):
     """Distance of (x, y) to the nearer side line of a rectangle centred on (cx, cy),
     its sides turned by the angle of ``cos_t``, ``sin_t``."""
@@ -882,6 +966,9 @@ def warm_up() -> None:
     rectangle_and_circle_rms(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     tilted_panels(np.zeros((2, 2), np.int32), np.zeros((1, 5), np.int32), np.zeros(1, np.intp), 1.5, 0.2, 1.0, 0.0, 0.8)
     side_straightness(points, points, 0.0, 0.0, 1.0)
+    props = np.ones((2, 5))
+    suppress(props, 8, 8, True, 0.35, 0.75, 2.0)
+    node_size(props, np.arange(2), 8, 8, True, 2.0)
     straight_sides(points, points, 0.0, 0.0, 1.0, 0.0, 1.0, True, 0.2, 0.9)
     small_blocks = np.zeros((2, 2), np.uint8)
     judge(np.zeros(17), points, points, labels_img, labels, 4, 0, 0, small_blocks, 2, 2, 4, 8, 8, 4.0, 10.0,

@@ -339,6 +339,19 @@ def test_blob_keeps_one_of_two_overlapping_circles():
     assert kept == [a, far]
 
 
+def test_blob_keeps_the_frames_node_size_and_drops_a_stripe_inside_a_node():
+    frame = SimpleNamespace(w=640, h=480)
+    nodes = [make_detection(100.0 + 150 * i, 200.0, 20.0 + 0.3 * i, 0.5, 640, 480, points=120) for i in range(3)]
+    larger = make_detection(300.0, 400.0, 40.0, 0.9, 640, 480, points=200)  # a tube's end, twice the size
+    stripe = make_detection(100.0, 185.0, 5.0, 0.95, 640, 480, points=30)  # inside the first node's disk
+    found = [stripe, *nodes, larger]
+    assert BlobDetector()._suppress(frame, list(found)) == nodes
+    assert BlobDetector(same_size_nodes=False)._suppress(frame, list(found)) == [larger, *nodes]
+    assert BlobDetector._node_size(frame, nodes) == pytest.approx(20.3)
+    assert BlobDetector._node_size(frame, nodes[:1]) is None
+    assert BlobDetector._node_size(frame, nodes[:1], single=True) == 20.0  # one whole outline, for bands
+
+
 @pytest.mark.parametrize(
     ("half_long", "half_short", "angle", "level"), [(0.04, 0.02, 0.05, 900.0), (0.05, 0.025, 0.1, 900.0)]
 )
