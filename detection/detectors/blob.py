@@ -66,7 +66,7 @@ import numpy as np
 
 from detection.detectors import kernels
 from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
-from detection.detectors.circles import Fit, fit_circle_of_radius, fit_circles, fits_from_rows
+from detection.detectors.circles import Fit, fit_circle_of_radius, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
 
 MARGIN = 4  # px around a candidate searched for its rim
@@ -76,6 +76,7 @@ STEP = 4  # px each side of a rim crossing over which its height is measured
 RIM_TAPS = cv2.getGaussianKernel(5, 0.9, cv2.CV_32F).ravel()
 NO_POINTS = np.empty(0)
 SPLIT_HALF_RES_PX = 6_000  # windows of a split above this are cut at half resolution
+SPLIT_SHARES = np.array([0.4, 0.65, 0.85])  # a split's levels, shares of the way from its glow to its peak
 # A candidate peaking here is clipped; refused, it is measured again at
 # ``BlobDetector.clipped_cut`` of its rows' height (:meth:`BlobDetector._verdict_near_the_top`).
 CLIPPED_DN = 235.0  # as SATURATED_DN of the fingerprint: a tinted white clips below 255 in gray
@@ -87,7 +88,7 @@ CLIPPED_ROW_SHARE = 0.9
 # blooming (charge spilling mostly along the columns, about 2.5 rows of spread) fills
 # rows above and below a node far over full scale, less so beside it
 # (:meth:`BlobDetector._verdict_unbloomed`).
-BLOOM_SWEEPS_PX = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+BLOOM_SWEEPS_PX = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
 # Rows at each end of a band left out of its second straightness test (the corners).
 STRAIGHT_TRIM = 0.2
 SOLID_BAND_ROWS = 0.9  # share of its rows a band's rim points must cover to be solid
@@ -152,6 +153,11 @@ class _Candidate:
     def label_array(self) -> np.ndarray:
         """Its labels as an array, for the kernels."""
         return np.array(self.labels, np.int32)
+
+    def same_pixels(self) -> _Candidate:
+        """A candidate of the same pixels, not yet measured."""
+        return _Candidate(self.labels, self.label_img, self.ox, self.oy, self.x0, self.y0, self.x1, self.y1,
+                          self.scale, self.area)  # fmt: skip
 
 
 @dataclass
@@ -288,7 +294,7 @@ class BlobDetector:
         Far past full scale a node's half-height lies out in its optics' tail and
         halo, and the sensor's column blooming stretches it up and down: its outline
         there is soft and no circle. Near the clip level the rim hugs the disk."""
-        again = dataclasses.replace(c, reject=None)  # same pixels; _measure_all redoes the rest
+        again = c.same_pixels()  # _measure_all redoes the rest
         self._measure_all(frame, [again], cut=self.clipped_cut)
         det = self._verdict(frame, again)
         if det is None and c.reject == "not a circle":
@@ -309,10 +315,9 @@ class BlobDetector:
         frame cuts: a panel's corner there bends to a circle by some sweep too."""
         if c.fit is None or c.xs.size < 2 * self.min_points or any(self._cut_by_frame(frame, c)):
             return None
-        n, k = c.xs.size, len(BLOOM_SWEEPS_PX)
-        dy = c.ys - c.fit.cy
-        ys = np.concatenate([c.ys - np.clip(dy, -sweep, sweep) for sweep in BLOOM_SWEEPS_PX])
-        fits = fit_circles(np.tile(c.xs, k), ys, np.repeat(np.arange(k), n), k)
+        n = c.xs.size
+        rows, has, ys = kernels.swept_fits(c.xs, c.ys, c.fit.cy, BLOOM_SWEEPS_PX, 1)
+        fits = fits_from_rows(rows, has)
         good = [(self._quality(f), i) for i, f in enumerate(fits) if self._good(f, frame)]
         if not good:
             return None
@@ -334,9 +339,9 @@ class BlobDetector:
         inside the disk and outside it. Only a striped node's clipped rows come in
         separate stripes: a fixture's bar clips in one run of rows, and its middle rows
         alone fit a circle too loosely to tell its straight ends."""
-        again = dataclasses.replace(c, reject=None)
+        again = c.same_pixels()
         self._measure_all(frame, [again], floor=CLIPPED_ROW_SHARE * (c.peak - c.local))
-        if again.ys.size == 0 or not (np.diff(np.unique(again.ys)) > 1.0).any():
+        if not kernels.has_row_gap(again.ys, 1.0):
             return None
         return self._verdict(frame, again)
 
@@ -516,19 +521,17 @@ class BlobDetector:
             own = cv2.resize(own, size, interpolation=cv2.INTER_NEAREST)
         else:
             roi = cv2.GaussianBlur(roi, (3, 3), 0)
-        inside = roi[own > 0]
-        if inside.size == 0:
-            return []
-        base = float(kernels.kth_smallest_u8(inside.reshape(1, -1), inside.size // 20))
         closing = max(1, self.closing_rows // k)
-        for share in (0.4, 0.65, 0.85):
-            level = base + share * (c.peak - base)
-            # Threshold, vertical closing, 8-way labels and stats in one compiled call:
-            # OpenCV's results exactly, at a third of its four calls' cost (windows of
-            # 3 600 to 90 000 px: 14 µs against 56, 125 µs against 343).
-            count, sub, stats = kernels.split_level(roi, own, level, closing)
-            # Parts of joined nodes are each a fair share of the whole, not a fragment.
-            least = 0.3 * min(c.x1 - c.x0, c.y1 - c.y0)
+        # Parts of joined nodes are each a fair share of the whole, not a fragment.
+        least = 0.3 * min(c.x1 - c.x0, c.y1 - c.y0)
+        start = 0
+        while True:
+            # The next level that parts it (threshold, vertical closing, 8-way labels
+            # and stats, as OpenCV gives them: :func:`.kernels.split_level`), in one call.
+            level, base, sub, ids, stats = kernels.split_parts(roi, own, c.peak, SPLIT_SHARES, start, closing, k, least)
+            if level < 0:
+                return []
+            start = level + 1
             parts = [
                 _Candidate(
                     [i],
@@ -541,12 +544,9 @@ class BlobDetector:
                     c.y0 + k * (y + ch),
                     k,
                     k * k * area,
-                )
-                for i, (x, y, cw, ch, area) in enumerate(stats[1:].tolist(), start=1)
-                if k * k * area >= 40 and k * max(cw, ch) >= least
+                )  # fmt: skip
+                for i, (x, y, cw, ch, area) in zip(ids.tolist(), stats.tolist(), strict=True)
             ]
-            if len(parts) < 2:
-                continue
             self._measure_all(frame, parts)
             for part in parts:
                 # A node stands out of the glow that joined it to another; a patch of
@@ -558,7 +558,6 @@ class BlobDetector:
             dets = [d for d in (self._verdict(frame, p) for p in self._group(frame, parts)) if d]
             if dets:
                 return dets
-        return []
 
     # --- verdict ------------------------------------------------------------------------
 

@@ -977,6 +977,9 @@ def warm_up() -> None:
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
     neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
     split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
+    split_parts(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 10.0, np.array([0.4, 0.65]), 0, 5, 1, 1.0)
+    has_row_gap(points, 1.0)
+    swept_fits(points, points, 0.0, np.array([1.0, 2.0]), 1)
     green_block_means(np.zeros((4, 4, 3), np.uint8))
     small = np.zeros((2, 2), np.uint8)
     ceiling_and_excess(small, 1)
@@ -1064,6 +1067,81 @@ def split_level(roi, own, level, rows):
         for x in range(w):
             lit[y, x] = own[y, x] != 0 and roi[y, x] > level
     return label_runs(_closed_columns(lit, rows))
+
+
+@njit(cache=True)
+def split_parts(roi, own, peak, shares, start, rows, k, least):
+    """The first level of a split, from ``shares[start]`` on, that parts a candidate
+    into two or more parts worth measuring, in one call: the level is ``base +
+    share · (peak - base)``, ``base`` the level a twentieth of the candidate's own
+    pixels (``own`` ≠ 0) of ``roi`` lie below; each level is cut by
+    :func:`split_level` (``rows``: its vertical closing), and a part is worth
+    measuring when it is a fair share of the whole (in frame px, ``k`` a pixel of
+    ``roi``: 40 px or more, and ``least`` px long or more), not a fragment.
+
+    Returns the level's index in ``shares`` (-1 when none parts it, or the candidate
+    has no pixels), ``base``, the level's label image, and its parts' labels and
+    stats (left, top, width, height, area, in ``roi``'s pixels)."""
+    h, w = roi.shape
+    counts = np.zeros(256, np.int64)
+    inside = 0
+    for y in range(h):
+        for x in range(w):
+            if own[y, x] > 0:
+                counts[roi[y, x]] += 1
+                inside += 1
+    none = np.zeros((0, 5), np.int32)
+    if inside == 0:
+        return -1, 0.0, np.zeros((0, 0), np.int32), np.zeros(0, np.int32), none
+    seen, base = 0, 255.0
+    for level in range(256):
+        seen += counts[level]
+        if seen > inside // 20:
+            base = float(level)
+            break
+    for i in range(start, shares.size):
+        count, sub, stats = split_level(roi, own, base + shares[i] * (peak - base), rows)
+        ids = np.empty(count, np.int32)
+        m = 0
+        for q in range(1, count):
+            if k * k * stats[q, 4] >= 40 and k * max(stats[q, 2], stats[q, 3]) >= least:
+                ids[m] = q
+                m += 1
+        if m >= 2:
+            picked = np.empty((m, 5), np.int32)
+            for j in range(m):
+                picked[j] = stats[ids[j]]
+            return i, base, sub, ids[:m].copy(), picked
+    return -1, base, np.zeros((0, 0), np.int32), np.zeros(0, np.int32), none
+
+
+@njit(cache=True)
+def has_row_gap(ys, gap):
+    """Whether two of the rows ``ys`` next to each other in order lie more than ``gap`` apart."""
+    rows = np.sort(ys)
+    for i in range(1, rows.size):
+        if rows[i] - rows[i - 1] > gap:
+            return True
+    return False
+
+
+@njit(cache=True)
+def swept_fits(xs, ys, cy, sweeps, iterations):
+    """The circles through the rim points with each row moved back towards ``cy`` by
+    at most each of ``sweeps`` (px), fitted at once (:func:`fit_circles_grouped`);
+    and the moved rows, sweep after sweep."""
+    n, k = xs.size, sweeps.size
+    all_xs = np.empty(n * k)
+    all_ys = np.empty(n * k)
+    group = np.empty(n * k, np.intp)
+    for s in range(k):
+        for i in range(n):
+            dy = ys[i] - cy
+            all_xs[s * n + i] = xs[i]
+            all_ys[s * n + i] = ys[i] - min(max(dy, -sweeps[s]), sweeps[s])
+            group[s * n + i] = s
+    rows, has = fit_circles_grouped(all_xs, all_ys, group, k, iterations)
+    return rows, has, all_ys
 
 
 # --- the coarse pass (:mod:`.coarse`) -------------------------------------------------

@@ -758,3 +758,57 @@ def test_the_compiled_verdict_tells_straight_ends_bars_and_ellipses():
     # A whole outline 1.5 times as wide as high: an oblique reflection.
     t = np.linspace(0.0, 2 * np.pi, 80, endpoint=False)
     assert _judged(xs=100 + 24 * np.cos(t), ys=100 + 16 * np.sin(t))[0] == "elongated"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_splits_parts_are_those_of_its_levels_one_at_a_time(seed):
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(20, 60)), int(rng.integers(20, 60))
+    yy, xx = np.mgrid[0:h, 0:w]
+    # Two bright blobs joined by a glow, on noise; the candidate's own pixels a disk round both.
+    roi = (
+        40
+        + 150 * np.exp(-((xx - w / 3) ** 2 + (yy - h / 2) ** 2) / 30)
+        + 150 * np.exp(-((xx - 2 * w / 3) ** 2 + (yy - h / 2) ** 2) / 30)
+    )
+    roi = np.clip(roi + rng.normal(0, 3, (h, w)), 0, 255).astype(np.uint8)
+    own = (np.hypot(xx - w / 2, yy - h / 2) < 0.45 * max(h, w)).astype(np.uint8)
+    peak, shares, k, least = float(roi.max()), np.array([0.4, 0.65, 0.85]), 1 + seed % 2, 0.3 * min(h, w)
+    base = float(np.partition(roi[own > 0], (own > 0).sum() // 20)[(own > 0).sum() // 20])
+    for start in range(3):
+        want = None
+        for i in range(start, 3):
+            count, sub, stats = kernels.split_level(roi, own, base + shares[i] * (peak - base), 5)
+            ids = [
+                q for q in range(1, count) if k * k * stats[q, 4] >= 40 and k * max(stats[q, 2], stats[q, 3]) >= least
+            ]
+            if len(ids) >= 2:
+                want = (i, sub, ids, stats[ids])
+                break
+        level, got_base, got_sub, got_ids, got_stats = kernels.split_parts(roi, own, peak, shares, start, 5, k, least)
+        assert got_base == base
+        if want is None:
+            assert level == -1
+        else:
+            assert level == want[0] and got_ids.tolist() == want[2]
+            np.testing.assert_array_equal(got_sub, want[1])
+            np.testing.assert_array_equal(got_stats, want[3])
+    assert kernels.split_parts(roi, np.zeros_like(own), peak, shares, 0, 5, k, least)[0] == -1  # no pixels
+
+
+def test_rows_apart_and_swept_fits():
+    assert kernels.has_row_gap(np.array([3.0, 4.0, 4.0, 5.0]), 1.0) is False
+    assert kernels.has_row_gap(np.array([5.0, 3.0, 4.0, 7.0]), 1.0) is True  # in any order
+    assert kernels.has_row_gap(np.empty(0), 1.0) is False
+    rng = np.random.default_rng(3)
+    t = rng.uniform(0, 2 * np.pi, 60)
+    xs, ys = 50 + 20 * np.cos(t), 40 + 24 * np.sin(t)  # a disk stretched up and down by 4 px
+    sweeps = np.array([1.0, 4.0])
+    rows, has, moved = kernels.swept_fits(xs, ys, 40.0, sweeps, 1)
+    want = np.concatenate([ys - np.clip(ys - 40.0, -sweep, sweep) for sweep in sweeps])
+    np.testing.assert_array_equal(moved, want)
+    # As all sweeps fitted together (whether the robust step is taken depends on them all).
+    want_rows, want_has = kernels.fit_circles_grouped(np.tile(xs, 2), want, np.repeat(np.arange(2), 60), 2, 1)
+    np.testing.assert_array_equal(rows, want_rows)
+    np.testing.assert_array_equal(has, want_has)
+    assert has.all() and rows[1, 2] == pytest.approx(20.0, abs=0.5)  # the 4 px sweep undoes the stretch
