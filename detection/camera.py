@@ -87,14 +87,6 @@ def project(camera: Camera, pose: Pose, X, Y) -> tuple[np.ndarray, np.ndarray]:
     return _offsets_to_pixels(camera, dx, dy, math.cos(pose.yaw), math.sin(pose.yaw))
 
 
-def project_from_poses(camera: Camera, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, X, Y):
-    """:func:`project` from many poses at once (arrays ``x``, ``y``, ``yaw`` of P
-    poses): ``u``, ``v`` of shape (P, number of points)."""
-    dx = np.asarray(X, dtype=float)[None, :] - x[:, None]
-    dy = np.asarray(Y, dtype=float)[None, :] - y[:, None]
-    return _offsets_to_pixels(camera, dx, dy, np.cos(yaw)[:, None], np.sin(yaw)[:, None])
-
-
 def _offsets_to_pixels(camera: Camera, dx, dy, c, s) -> tuple[np.ndarray, np.ndarray]:
     """Ceiling offsets from the camera (world axes) turned by −yaw (cosine ``c``,
     sine ``s``) and scaled to pixels from the principal point."""

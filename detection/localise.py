@@ -6,18 +6,19 @@ rigid 2-D transform (rotation + translation, the scale is known) that maps those
 offsets onto the nodes' positions: a closed-form Procrustes/Kabsch fit. With
 three or more nodes every pair proposes a pose (RANSAC, exhaustively: a frame
 holds few nodes) and the pose most nodes agree with wins, so one wrong match is
-voted out; with exactly two the pair must at least agree on its length.
+voted out; with exactly two the pair must at least agree on its length. The
+scoring and the fit are one compiled call (:mod:`detection.localise_kernels`).
 """
 
 from __future__ import annotations
 
-import math
 import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from detection.camera import Camera, Pose, pixel_offsets_m, project, project_from_poses
+from detection import localise_kernels
+from detection.camera import Camera, Pose, project
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
 
@@ -42,35 +43,9 @@ class PoseEstimate:
 
 
 def rigid_fit(offsets: np.ndarray, world: np.ndarray) -> Pose:
-    """Least-squares yaw and position mapping camera-frame offsets onto world points."""
-    qc = offsets - offsets.mean(axis=0)
-    wc = world - world.mean(axis=0)
-    # Kabsch in 2-D: the angle of Σ q̄ᵢ* · w̄ᵢ as complex numbers.
-    s = float(np.sum(qc[:, 0] * wc[:, 1] - qc[:, 1] * wc[:, 0]))
-    c = float(np.sum(qc[:, 0] * wc[:, 0] + qc[:, 1] * wc[:, 1]))
-    yaw = math.atan2(s, c)
-    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-    t = world.mean(axis=0) - rot @ offsets.mean(axis=0)
-    return Pose(float(t[0]), float(t[1]), yaw)
-
-
-def _pair_poses(offsets: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The pose (x, y, yaw arrays) each pair of nodes gives, in the order of
-    ``itertools.combinations``: :func:`rigid_fit` of two points in closed form, the
-    turn from the pair's camera-frame vector onto its world vector, then the shift
-    that lays the pair's midpoints over each other; all pairs in a few array calls
-    (a fit and a projection a pair took a dozen small numpy calls each)."""
-    i, j = np.triu_indices(len(world), 1)
-    dq, dw = offsets[j] - offsets[i], world[j] - world[i]
-    yaw = np.arctan2(dq[:, 0] * dw[:, 1] - dq[:, 1] * dw[:, 0], dq[:, 0] * dw[:, 0] + dq[:, 1] * dw[:, 1])
-    c, s = np.cos(yaw), np.sin(yaw)
-    mq, mw = 0.5 * (offsets[i] + offsets[j]), 0.5 * (world[i] + world[j])
-    return mw[:, 0] - (c * mq[:, 0] - s * mq[:, 1]), mw[:, 1] - (s * mq[:, 0] + c * mq[:, 1]), yaw
-
-
-def _errors(camera: Camera, pose: Pose, world: np.ndarray, pixels: np.ndarray) -> np.ndarray:
-    u, v = project(camera, pose, world[:, 0], world[:, 1])
-    return np.hypot(u - pixels[:, 0], v - pixels[:, 1])
+    """Least-squares yaw and position mapping camera-frame offsets onto world points
+    (:func:`~detection.localise_kernels.rigid_fit`)."""
+    return Pose(*localise_kernels.rigid_fit(np.asarray(offsets, np.float64), np.asarray(world, np.float64)))
 
 
 def localise(
@@ -94,29 +69,20 @@ def localise(
         return None
     world = np.array([[by_name[d.node].x, by_name[d.node].y] for d in used])
     pixels = np.array([[d.cx, d.cy] for d in used])
-    offsets = pixel_offsets_m(camera, pixels[:, 0], pixels[:, 1])
     radius = statistics.median(d.radius for d in used)
     tol = inlier_px if inlier_px is not None else max(4.0, 0.35 * radius)
-
-    # Every pair's pose, and how many nodes each puts within ``tol`` of where they are
-    # seen: the most wins, then the least error (clipped at ``tol``), then the first pair.
-    x, y, yaw = _pair_poses(offsets, world)
-    u, v = project_from_poses(camera, x, y, yaw, world[:, 0], world[:, 1])
-    err = np.hypot(u - pixels[:, 0], v - pixels[:, 1])
-    best = int(np.lexsort((np.minimum(err, tol).sum(axis=1), -(err < tol).sum(axis=1)))[0])
-    pose = Pose(float(x[best]), float(y[best]), float(yaw[best]))
-    inl = err[best] < tol
-    if inl.sum() < 2:
-        return None  # two nodes that disagree: one of them is wrong, and nothing says which
-    pose = rigid_fit(offsets[inl], world[inl])
-    err = _errors(camera, pose, world, pixels)
-    inl = err < tol
-    if inl.sum() < 2:
+    # Every pair's pose, the one most nodes agree with, refitted on them: one call.
+    scale = float(camera.focal_px) / float(camera.height_m)
+    found, x, y, yaw, agree, residual = localise_kernels.robust_pose(
+        pixels, world, float(camera.cx), float(camera.cy), scale, float(tol)
+    )
+    if not found:
         return None
-    residual = float(np.sqrt(np.mean(err[inl] ** 2)))
+    pose = Pose(float(x), float(y), float(yaw))
+    inl = agree.tolist()
     estimate = PoseEstimate(
         pose,
-        residual,
+        float(residual),
         inliers=[d.node for d, ok in zip(used, inl, strict=True) if ok],
         outliers=[d.node for d, ok in zip(used, inl, strict=True) if not ok],
     )
@@ -131,6 +97,8 @@ def localise(
 
 def _label_by_pose(detections, nodes, camera, pose, tol) -> None:
     """Name unidentified detections after the unclaimed node the pose puts under them."""
+    if all(d.node is not None or "rejected_node" in d.extra for d in detections):
+        return
     claimed = {d.node for d in detections if d.node}
     free = [n for n in nodes if n.name not in claimed]
     if not free:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detection import fingerprint
+from detection import fingerprint, localise_kernels
 from detection.camera import Camera
 from detection.detectors import Detector, get_detector, kernels
 from detection.detectors.base import Detection, LazyGray
@@ -59,11 +59,12 @@ def detector_named(name: str | None) -> Detector:
 
 @functools.cache
 def warm_up_kernels() -> None:
-    """Compile (or load from numba's on-disk cache) the detector's and the stripe
-    reading's kernels once per process, so a frame's ``elapsed_ms`` never counts it
+    """Compile (or load from numba's on-disk cache) the detector's, the stripe
+    reading's and the localisation's kernels once per process, so a frame's ``elapsed_ms`` never counts it
     (:func:`process_frame` calls it before it starts the clock)."""
     kernels.warm_up()
     fingerprint.warm_up()
+    localise_kernels.warm_up()
 
 
 def process_frame(

@@ -5,10 +5,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from detection.camera import Camera, Pose, project, project_from_poses, wrap_angle
+from detection.camera import Camera, Pose, project, wrap_angle
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
-from detection.localise import _pair_poses, localise, rigid_fit
+from detection.localise import localise, rigid_fit
+from detection.localise_kernels import pair_poses, reprojection_errors
 
 CAM = Camera(focal_px=600.0, cx=320.0, cy=240.0, height_m=2.0)
 NODES = [
@@ -84,9 +85,13 @@ def test_every_pair_s_pose_at_once_is_the_rigid_fit_of_that_pair():
     # The localisation scores all pairs in one pass; each must be the pair's own fit.
     rng = np.random.default_rng(4)
     offsets, world = rng.uniform(-1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2))
-    x, y, yaw = _pair_poses(offsets, world)
-    u, v = project_from_poses(CAM, x, y, yaw, world[:, 0], world[:, 1])
+    x, y, yaw = pair_poses(offsets, world)
+    pixels = rng.uniform(0, 640, (5, 2))
+    scale = CAM.focal_px / CAM.height_m
     for k, (i, j) in enumerate(itertools.combinations(range(5), 2)):
         pose = rigid_fit(offsets[[i, j]], world[[i, j]])
         assert np.allclose([x[k], y[k], yaw[k]], [pose.x, pose.y, pose.yaw])
-        assert np.allclose(np.stack([u[k], v[k]]), np.stack(project(CAM, pose, world[:, 0], world[:, 1])))
+        # The kernel's reprojection error is the camera model's (DESIGN.md).
+        u, v = project(CAM, pose, world[:, 0], world[:, 1])
+        errors = reprojection_errors(pose.x, pose.y, pose.yaw, world, pixels, CAM.cx, CAM.cy, scale)
+        assert np.allclose(errors, np.hypot(u - pixels[:, 0], v - pixels[:, 1]))
