@@ -12,13 +12,12 @@ scoring and the fit are one compiled call (:mod:`detection.localise_kernels`).
 
 from __future__ import annotations
 
-import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from detection import localise_kernels
-from detection.camera import Camera, Pose, project
+from detection.camera import Camera, Pose
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
 
@@ -69,7 +68,9 @@ def localise(
         return None
     world = np.array([[by_name[d.node].x, by_name[d.node].y] for d in used])
     pixels = np.array([[d.cx, d.cy] for d in used])
-    radius = statistics.median(d.radius for d in used)
+    radii = sorted(d.radius for d in used)  # their median (statistics.median's, at a third of its cost)
+    half = len(radii) // 2
+    radius = radii[half] if len(radii) % 2 else 0.5 * (radii[half - 1] + radii[half])
     tol = inlier_px if inlier_px is not None else max(4.0, 0.35 * radius)
     # Every pair's pose, the one most nodes agree with, refitted on them: one call.
     scale = float(camera.focal_px) / float(camera.height_m)
@@ -103,14 +104,13 @@ def _label_by_pose(detections, nodes, camera, pose, tol) -> None:
     free = [n for n in nodes if n.name not in claimed]
     if not free:
         return
-    world = np.array([[n.x, n.y] for n in free])
-    u, v = project(camera, pose, world[:, 0], world[:, 1])
-    for d in detections:
-        if d.node is not None or "rejected_node" in d.extra:
-            continue
-        dist = np.hypot(u - d.cx, v - d.cy)
-        k = int(np.argmin(dist))
-        if dist[k] < tol and free[k].name not in claimed:
+    open_ = [d for d in detections if d.node is None and "rejected_node" not in d.extra]
+    scale = float(camera.focal_px) / float(camera.height_m)
+    under = localise_kernels.nodes_under(
+        pose.x, pose.y, pose.yaw, np.array([[n.x, n.y] for n in free]), np.array([[d.cx, d.cy] for d in open_]),
+        float(camera.cx), float(camera.cy), scale, float(tol),
+    )  # fmt: skip
+    for d, k in zip(open_, under.tolist(), strict=True):
+        if k >= 0:
             d.node = free[k].name
             d.extra["identified_by"] = "pose"
-            claimed.add(d.node)

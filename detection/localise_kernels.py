@@ -114,9 +114,35 @@ def robust_pose(pixels, world, cx, cy, k, tol):
     return True, x, y, yaw, agree, math.sqrt(np.mean(err[agree] ** 2))
 
 
+@njit(cache=True)
+def nodes_under(x, y, yaw, world, points, cx, cy, k, tol):
+    """For each point seen (rows of ``points``, px, in order), the node of ``world``
+    (rows: ceiling positions) the pose (x, y, yaw) puts nearest it, when within
+    ``tol`` px and not taken by an earlier point; -1 for none."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    m = world.shape[0]
+    u, v = np.empty(m), np.empty(m)
+    for j in range(m):
+        dx, dy = world[j, 0] - x, world[j, 1] - y
+        u[j], v[j] = cx + k * (c * dx + s * dy), cy + k * (-s * dx + c * dy)
+    taken = np.zeros(m, np.bool_)
+    out = np.full(points.shape[0], -1, np.intp)
+    for i in range(points.shape[0]):
+        best, best_d = 0, np.inf
+        for j in range(m):
+            d = math.hypot(u[j] - points[i, 0], v[j] - points[i, 1])
+            if d < best_d:
+                best, best_d = j, d
+        if best_d < tol and not taken[best]:
+            out[i] = best
+            taken[best] = True
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) the kernels, on tiny inputs."""
     points = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     robust_pose(points, points, 0.0, 0.0, 1.0, 1.0)
     pair_poses(points, points)
     rigid_fit(points, points)
+    nodes_under(0.0, 0.0, 0.0, points, points, 0.0, 0.0, 1.0, 1.0)
