@@ -58,6 +58,7 @@ images of steps 2–4 its dispatch costs more than the work
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -149,9 +150,9 @@ class _Candidate:
     fit: Fit | None = None
     reject: str | None = None  # why the verdict said no
 
-    @property
+    @functools.cached_property
     def label_array(self) -> np.ndarray:
-        """Its labels as an array, for the kernels."""
+        """Its labels as an array, for the kernels (its labels never change)."""
         return np.array(self.labels, np.int32)
 
     def same_pixels(self) -> _Candidate:
