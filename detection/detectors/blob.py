@@ -724,9 +724,6 @@ class _Frame:
     def background(self) -> float:
         return self.coarse.background
 
-    def ceiling_at(self, x: float, y: float) -> float:
-        return self.coarse.ceiling_at(x, y)
-
     def gray_in(self, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
         """A frame-sized gray image (C-contiguous) whose pixels are the frame's gray
         levels at least inside ``boxes`` (x, y, w, h): the gray frame itself, or for a

@@ -23,7 +23,6 @@ import numpy as np
 from detection.detectors.base import LazyGray
 from detection.detectors.kernels import (
     ceiling_and_excess,
-    ceiling_level,
     closed_mask,
     label_runs,
     neighbour_difference_median,
@@ -42,11 +41,6 @@ class CoarseMap:
     ceiling: np.ndarray  # ceiling level of blocks of the shrunk frame (uint8), see ceiling_map
     background: float  # mean ceiling level
     peak: float  # highest level above the ceiling, DN
-
-    def ceiling_at(self, x: float, y: float) -> float:
-        """The ceiling level at a frame position."""
-        h, w = self.excess.shape
-        return ceiling_level(self.ceiling, h, w, self.scale, float(x), float(y))
 
 
 def candidate_scale(w: int, h: int) -> int:

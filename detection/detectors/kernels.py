@@ -716,6 +716,7 @@ def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w,
     x0, y0, x1, y1 = int(cand[J_X0]), int(cand[J_Y0]), int(cand[J_X1]), int(cand[J_Y1])
     x_min, x_max, y_min, y_max = cand[J_XMIN], cand[J_XMAX], cand[J_YMIN], cand[J_YMAX]
     sigma, peak, local, area = cand[J_SIGMA], cand[J_PEAK], cand[J_LOCAL], cand[J_AREA]
+    # A circle of a radius looked for; cut by the frame, held to it more strictly.
     if not (rmin <= r <= rmax) or not (
         inliers >= params[P_MIN_INLIERS] and rms <= max(params[P_MAX_ABS_RMS], params[P_MAX_REL_RMS] * r)
     ):
@@ -724,6 +725,8 @@ def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w,
     any_cut = cut[0] or cut[1] or cut[2] or cut[3]
     if inliers < params[P_MIN_INLIERS_AT_EDGE] and any_cut:
         return 2, False
+    # More than a sliver along a border that cuts it; cut to half its disk or less,
+    # on its circle by a share of its radius (no absolute floor).
     reach = (x_max + 1.0, y_max + 1.0, w - x_min, h - y_min)
     for i in range(4):
         if cut[i] and reach[i] < params[P_MIN_SLIVER]:
@@ -733,18 +736,23 @@ def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w,
         for i in range(4):
             if cut[i] and reach[i] <= half:
                 return 2, False
+    # A rim neither soft (a reflection, a glow) nor sharper than the optics allow.
     if sigma > max(params[P_MAX_SIGMA], params[P_MAX_SIGMA_REL] * r):
         return 4, False
     if sigma < params[P_MIN_SIGMA]:
         return 5, False
+    # Standing out of what surrounds it, not only of the ceiling (glare in a panel).
     if peak - local < 0.5 * (peak - ceiling_level(ceiling, small_h, small_w, scale, cx, cy)):
         return 6, False
     if not partial and xs.size < max(params[P_MIN_POINTS], 0.5 * r):
         return 7, False
+    # Rim points on both sides, unless the frame cuts that side off.
     if not (x_min < cx - 0.3 * r or cx - r < 2.0):
         return 8, False
     if not (x_max > cx + 0.3 * r or cx + r > w - 3.0):
         return 8, False
+    # In (or in the halo just around) its circle, filling a fair share of it, enough
+    # of it in the frame.
     around = 1.5 * r + 2.0
     if (x0 < cx - around or x1 > cx + around or y0 < cy - around or y1 > cy + around) and (
         share_beyond(label_img, labels, k, ox, oy, x0, y0, x1, y1, cx, cy, around) > 0.15
@@ -757,11 +765,14 @@ def judge(cand, xs, ys, label_img, labels, k, ox, oy, ceiling, small_h, small_w,
         return 10, False
     if not partial and not inside and disk < params[P_MIN_IN_FRAME] * math.pi * r * r:
         return 3, False
+    # A band: round ends, not a tube's straight ones; whether it is a bar turned from
+    # the rows is the caller's test (OpenCV's rectangle), for a whole candidate only.
     band = y_max - y_min < 1.6 * r
     if not allow_straight and band:
         if straight_sides(xs, ys, cx, cy, r, y_min, y_max, not partial, params[P_TRIM], params[P_SOLID_ROWS]):
             return 11, False
     bar = not partial and not any_cut and band
+    # A whole outline that is no ellipse (a reflection seen obliquely).
     if xs.size >= 3.0 * r:
         amp = ellipse_amplitude(xs, ys, cx, cy, r)
         if not math.isnan(amp) and (amp >= r or (r + amp) / (r - amp) > 1.2 + 1.5 / r):
