@@ -26,6 +26,7 @@ from detection.detectors.kernels import (
     closed_mask,
     label_runs,
     neighbour_difference_median,
+    quarter_means,
 )
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
@@ -60,7 +61,11 @@ def candidate_scale(w: int, h: int) -> int:
 
 
 def halve(image: np.ndarray, times: int) -> np.ndarray:
-    """``image`` shrunk ``2**times``-fold by repeated 2×2 means."""
+    """``image`` shrunk ``2**times``-fold by repeated 2×2 means (a gray frame's usual
+    two halvings in one compiled pass, :func:`~detection.detectors.kernels.quarter_means`)."""
+    h, w = image.shape[:2]
+    if times == 2 and image.ndim == 2 and image.dtype == np.uint8 and h % 4 == 0 and w % 4 == 0:
+        return quarter_means(image)
     for _ in range(times):
         h, w = image.shape[:2]
         image = cv2.resize(image, (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_AREA)

@@ -992,6 +992,7 @@ def warm_up() -> None:
     has_row_gap(points, 1.0)
     swept_fits(points, points, 0.0, np.array([1.0, 2.0]), 1)
     green_block_means(np.zeros((4, 4, 3), np.uint8))
+    quarter_means(np.zeros((4, 4), np.uint8))
     small = np.zeros((2, 2), np.uint8)
     ceiling_and_excess(small, 1)
     nearest_block(0, 2, 1)
@@ -1174,6 +1175,32 @@ def green_block_means(image):
         for x in range(w):
             s = np.int32(top[4 * x]) + np.int32(top[4 * x + 2]) + np.int32(bottom[4 * x]) + np.int32(bottom[4 * x + 2])
             dst[x] = (s + 2) >> 2
+    return out
+
+
+@njit(cache=True)
+def quarter_means(image):
+    """An 8-bit image (height and width multiples of 4) shrunk 4-fold by two 2×2
+    halvings, each rounded as OpenCV's ``INTER_AREA`` halving rounds, in one pass:
+    the bytes two ``cv2.resize`` calls give, without the half-size image between
+    them (each pair of rows summed down the columns first, so the loops read
+    neighbours, which vectorises)."""
+    h, w = image.shape
+    out = np.empty((h // 4, w // 4), np.uint8)
+    pairs = np.empty(w, np.uint16)
+    halves = np.empty((2, w // 2), np.uint16)
+    two = np.uint16(2)
+    for y in range(h // 4):
+        for p in range(2):
+            top, bottom = image[4 * y + 2 * p], image[4 * y + 2 * p + 1]
+            for x in range(w):
+                pairs[x] = np.uint16(top[x]) + np.uint16(bottom[x])
+            half = halves[p]
+            for x in range(w // 2):
+                half[x] = (pairs[2 * x] + pairs[2 * x + 1] + two) >> two
+        upper, lower, dst = halves[0], halves[1], out[y]
+        for x in range(w // 4):
+            dst[x] = (upper[2 * x] + upper[2 * x + 1] + lower[2 * x] + lower[2 * x + 1] + two) >> two
     return out
 
 

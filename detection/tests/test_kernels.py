@@ -812,3 +812,15 @@ def test_rows_apart_and_swept_fits():
     np.testing.assert_array_equal(rows, want_rows)
     np.testing.assert_array_equal(has, want_has)
     assert has.all() and rows[1, 2] == pytest.approx(20.0, abs=0.5)  # the 4 px sweep undoes the stretch
+
+
+@pytest.mark.parametrize("shape", [(4, 4), (8, 12), (480, 640), (36, 100)])
+def test_both_halvings_in_one_pass_give_opencvs_bytes(shape):
+    rng = np.random.default_rng(shape[1])
+    image = rng.integers(0, 256, shape).astype(np.uint8)
+    image[: shape[0] // 2, : shape[1] // 2] = 255  # sums at their largest
+    want = image
+    for _ in range(2):
+        want = cv2.resize(want, (want.shape[1] // 2, want.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    np.testing.assert_array_equal(kernels.quarter_means(image), want)
+    np.testing.assert_array_equal(kernels.quarter_means(np.ascontiguousarray(image[:, ::-1]))[:, ::-1], want)
