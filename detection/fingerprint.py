@@ -201,7 +201,7 @@ def row_profile(
     c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
     if r1 - r0 < 1 or c1 - c0 < 2:
         return np.empty(0), r0
-    # converted as it is averaged, pixel by pixel
+    # A colour frame, converted as it is averaged, pixel by pixel.
     return chord_means_colour(*colour, r0, r1, float(cx), float(cy), float(radius), width_share), r0
 
 
@@ -215,8 +215,10 @@ def read_stripes(
     if camera is None or not camera.row_time_us:
         return StripeReading(None, "no_row_time")
     full, first = row_profile(gray, det.cx, det.cy, det.radius)
-    # The rows read (fewer on a clipped node), the sensor model's rows, their levels,
-    # the rows less their baseline, and their crossings of the middle: one call.
+    # The rows read (fewer on a clipped node), the sensor model's rows, their levels at
+    # 5 % and 95 %, the rows less level, slope and curvature (a halo gradient, the
+    # diffuser's fall-off towards the rim) for the period search, and their crossings
+    # of the middle: one call.
     n, model_start, model_end, model_first, start, lo, hi, y, crossings = stripe_levels(
         full, first, float(det.cy), float(det.radius), gray.shape[0],
         CLIPPED_PROFILE_REACH, BLOOM_FIT_REACH, SATURATED_DN, CROSSING_HYSTERESIS,
