@@ -71,11 +71,18 @@ def identify(detections: list[Detection], nodes: list[NodeLight], tol: Tolerance
     readable = [i for i, d in enumerate(detections) if d.fingerprint is not None]
     if not readable or not nodes:
         return
-    cost = np.full((len(readable), len(nodes)), FORBIDDEN)
-    for r, i in enumerate(readable):
-        for j, node in enumerate(nodes):
-            cost[r, j] = pair_cost(detections[i].fingerprint, node, tol, detections[i].extra.get("duty_range"))
-    rows, cols = linear_sum_assignment(cost)
-    for r, j in zip(rows, cols, strict=True):
-        if cost[r, j] < FORBIDDEN:
-            detections[readable[r]].node = nodes[j].name
+    cost = [
+        [pair_cost(detections[i].fingerprint, node, tol, detections[i].extra.get("duty_range")) for node in nodes]
+        for i in readable
+    ]
+    matches = [(r, j) for r, row in enumerate(cost) for j, c in enumerate(row) if c < FORBIDDEN]
+    if len({r for r, _ in matches}) == len(matches) == len({j for _, j in matches}):
+        # No detection within tolerance of two nodes, no node of two detections: every
+        # allowed pair is in the cheapest assignment (leaving one out costs FORBIDDEN),
+        # which SciPy's call, some 20 µs, would only confirm.
+        pairs = matches
+    else:
+        rows, cols = linear_sum_assignment(np.array(cost))
+        pairs = [(r, j) for r, j in zip(rows.tolist(), cols.tolist(), strict=True) if cost[r][j] < FORBIDDEN]
+    for r, j in pairs:
+        detections[readable[r]].node = nodes[j].name

@@ -1,3 +1,7 @@
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
 from detection.detectors.base import Detection
 from detection.identify import FORBIDDEN, Tolerance, identify, pair_cost
 from detection.lights import Fingerprint, NodeLight
@@ -46,3 +50,28 @@ def test_a_detection_without_fingerprint_stays_unknown():
     dets = [det(None)]
     identify(dets, NODES, Tolerance())
     assert dets[0].node is None
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_assignment_is_scipys_cheapest_whether_or_not_pairs_compete(seed):
+    # Crowded lights (several nodes within tolerance of one reading) and sparse ones
+    # (every reading near one node): the names are those of the cheapest assignment.
+    rng = np.random.default_rng(seed)
+    spread = 0.03 if seed % 2 else 0.5
+    nodes = [
+        NodeLight(f"n{k}", 0, 0, "pwm", float(1000 * (1 + spread * rng.random())), float(rng.uniform(0.2, 0.8)))
+        for k in range(int(rng.integers(1, 7)))
+    ]
+    readings = [
+        Fingerprint("pwm", float(1000 * (1 + spread * rng.random())), float(rng.uniform(0.2, 0.8)))
+        for _ in range(int(rng.integers(1, 7)))
+    ]
+    dets = [det(fp) for fp in readings]
+    identify(dets, nodes)
+    cost = np.array([[pair_cost(fp, n) for n in nodes] for fp in readings])
+    rows, cols = linear_sum_assignment(cost)
+    want = [None] * len(dets)
+    for r, j in zip(rows, cols, strict=True):
+        if cost[r, j] < FORBIDDEN:
+            want[r] = nodes[j].name
+    assert [d.node for d in dets] == want
