@@ -369,17 +369,16 @@ class BlobDetector:
             label_starts.append(len(labels))
         box = np.ascontiguousarray(np.array(boxes, np.intp).T)  # one row per field, contiguous
         first = cands[0]  # the candidates of one call share their label image
-        local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(
+        xs, ys, summary = kernels.measure_windows(
             frame.gray_in(boxes), box[0], box[1], box[2], box[3],
             first.label_img, np.array(labels, np.int32), np.array(label_starts, np.intp),
             first.scale, first.ox, first.oy, MARGIN, frame.background, RIM_TAPS,
             max(self.min_contrast_dn, 4 * frame.noise, floor), w, STEP, cut, 1,
         )  # fmt: skip
         end = 0
-        for c, fit, level, peak, (sigma, x_min, y_min, x_max, y_max, n) in zip(
-            cands, fits_from_rows(rows, has), local.tolist(), peaks.tolist(), rim.tolist(), strict=True
-        ):
-            c.local, c.peak = level, peak
+        for c, row in zip(cands, summary.tolist(), strict=True):
+            local, peak, has, cx, cy, r, rms, inliers, points, sigma, x_min, y_min, x_max, y_max, n = row
+            c.local, c.peak = local, peak
             if n:
                 start, end = end, end + int(n)
                 c.xs, c.ys = xs[start:end], ys[start:end]
@@ -387,7 +386,7 @@ class BlobDetector:
             else:
                 c.xs = c.ys = NO_POINTS
                 c.sigma = float("inf")
-            c.fit = fit if n >= self.min_points else None
+            c.fit = Fit(cx, cy, r, rms, inliers, int(points)) if has and n >= self.min_points else None
 
     # --- grouping the stripes of one node, splitting joined nodes -----------------------
 

@@ -290,8 +290,10 @@ def measure_windows(
     and measured again one pair at a time): :func:`smooth_and_mask_windows`,
     :func:`rim_points`, :func:`fit_circles_grouped` and :func:`rim_blur_and_extent`.
 
-    Returns each window's background and peak, the rim points (xs, ys, laid end to
-    end by candidate), the fits (rows and flags) and the rim blur and extent rows."""
+    Returns the rim points (xs, ys, laid end to end by candidate) and a row per
+    candidate (one array, read from Python in one go): its window's background and
+    peak, whether it has a fit, the fit's row (:func:`fit_circles_grouped`) and the
+    rim blur and extent row (:func:`rim_blur_and_extent`)."""
     v, local = smooth_and_mask_windows(
         gray, box_x0, box_y0, box_w, box_h, label_img, label_values, label_starts, k, ox, oy, reach, fallback, taps
     )
@@ -299,7 +301,12 @@ def measure_windows(
     count = box_x0.size
     rows, has = fit_circles_grouped(xs, ys, group, count, iterations)
     rim = rim_blur_and_extent(xs, ys, blur, group, count, rows, has)
-    return local, peaks, xs, ys, rows, has, rim
+    summary = np.empty((count, 3 + rows.shape[1] + rim.shape[1]))
+    for c in range(count):
+        summary[c, 0], summary[c, 1], summary[c, 2] = local[c], peaks[c], has[c]
+        summary[c, 3 : 3 + rows.shape[1]] = rows[c]
+        summary[c, 3 + rows.shape[1] :] = rim[c]
+    return xs, ys, summary
 
 
 @njit(cache=True)

@@ -565,17 +565,16 @@ def test_the_fused_measurement_is_its_four_stages():
     box = np.ascontiguousarray(np.array(boxes, np.intp).T)
     labels, starts = np.array([1, 2], np.int32), np.array([0, 1, 2], np.intp)
     common = (labels_img, labels, starts, 4, 0, 0, 4, 21.0, RIM_TAPS)
-    local, peaks, xs, ys, rows, has, rim = kernels.measure_windows(gray, *box, *common, 18.0, 200, 4, 0.5, 1)
+    xs, ys, summary = kernels.measure_windows(gray, *box, *common, 18.0, 200, 4, 0.5, 1)
     v, want_local = kernels.smooth_and_mask_windows(gray, *box, *common)
     want_peaks, want_xs, want_ys, blur, group = kernels.rim_points(v, *box, want_local, 18.0, 200, 4, 0.5)
     want_rows, want_has = kernels.fit_circles_grouped(want_xs, want_ys, group, 2, 1)
     want_rim = kernels.rim_blur_and_extent(want_xs, want_ys, blur, group, 2, want_rows, want_has)
-    for got, want in zip(
-        (local, peaks, xs, ys, rows, has, rim),
-        (want_local, want_peaks, want_xs, want_ys, want_rows, want_has, want_rim),
-        strict=True,
-    ):
-        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(xs, want_xs)
+    np.testing.assert_array_equal(ys, want_ys)
+    # A row per candidate: background, peak, has a fit, the fit's row, the rim's row.
+    want = np.column_stack([want_local, want_peaks, want_has, want_rows, want_rim])
+    np.testing.assert_array_equal(summary, want)
     assert xs.size > 0
 
 
