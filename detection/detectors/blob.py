@@ -68,7 +68,7 @@ import numpy as np
 from detection.detectors import kernels
 from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
 from detection.detectors.circles import Fit, fit_circle_of_radius, fits_from_rows
-from detection.detectors.coarse import CoarseMap, coarse_map, regions_above
+from detection.detectors.coarse import CoarseMap, coarse_regions
 
 MARGIN = 4  # px around a candidate searched for its rim
 STEP = 4  # px each side of a rim crossing over which its height is measured
@@ -200,14 +200,11 @@ class BlobDetector:
     def _detect(self, gray: LazyGray) -> list[Detection]:
         h, w = gray.shape
         rmin, rmax = default_radius_range(w, h)
-        coarse = coarse_map(gray)
-        frame = _Frame(gray, w, h, rmin, rmax, coarse, self.judge_params())
-        scale, small_noise = coarse.scale, coarse.noise / coarse.scale
-        if coarse.peak < max(self.min_contrast_dn, 5 * small_noise):
+        coarse, regions = coarse_regions(gray, self.min_contrast_dn, self.low_fraction, self.closing_rows)
+        if regions is None:
             return []
-        delta = max(self.min_contrast_dn, 5 * small_noise, self.low_fraction * coarse.peak)
-        # ``closing_rows`` frame rows, but never under 3 rows of the shrunk frame.
-        labels, stats = regions_above(coarse, delta, max(3, self.closing_rows // scale))
+        frame = _Frame(gray, w, h, rmin, rmax, coarse, self.judge_params())
+        scale, (labels, stats) = coarse.scale, regions
         comps, loose = [], []
         for i, (x, y, cw, ch, area) in enumerate(stats[1:].tolist(), start=1):
             if area * scale * scale < 20 or max(cw, ch) * scale < 6:

@@ -2,14 +2,14 @@
 
 Everything here touches every pixel, so it runs on a shrunk copy of the frame, in
 compiled passes (:mod:`~detection.detectors.kernels`): a colour frame's green
-samples averaged 2×2 in place, further 2×2 halvings where the frame is large
-(OpenCV's ``INTER_AREA`` fast path), the noise estimate's histogram, block
-statistics by further halving, then threshold, vertical closing and labelling by
-runs (the mask is a few per cent ones). On a 640×480 frame the whole pass is a
-few small calls, where eight OpenCV calls and a strided copy used to cost more
-than their arithmetic. What it returns (the labelled regions standing out of the
-ceiling) is all the detector reads at full resolution, and only inside those
-regions.
+samples averaged 2×2 in place, further 2×2 halvings where the frame is large (a
+gray frame's two in one pass; OpenCV's ``INTER_AREA`` for other sizes), then, in
+one call, the noise estimate's histogram, block statistics by further halving,
+threshold, vertical closing and labelling by runs (the mask is a few per cent
+ones). On a 640×480 frame the whole pass is two compiled calls, where eight
+OpenCV calls and a strided copy used to cost more than their arithmetic. What it
+returns (the labelled regions standing out of the ceiling) is all the detector
+reads at full resolution, and only inside those regions.
 """
 
 from __future__ import annotations
@@ -20,16 +20,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from detection.detectors import kernels
 from detection.detectors.base import LazyGray
-from detection.detectors.kernels import (
-    ceiling_and_excess,
-    closed_mask,
-    label_runs,
-    neighbour_difference_median,
-    quarter_means,
-)
+from detection.detectors.kernels import quarter_means
 
 BACKGROUND_BLOCK_PX = 32  # frame pixels per cell of the ceiling map
+NOISE_ROW_STEP = 6  # the pixel noise is read on every this-many rows of the shrunk frame
 
 
 @dataclass
@@ -72,28 +68,23 @@ def halve(image: np.ndarray, times: int) -> np.ndarray:
     return image
 
 
-def pixel_noise(gray: np.ndarray, row_step: int = 6) -> float:
-    """Pixel noise (DN) from neighbour differences, blind to smooth background changes:
-    the median absolute difference of horizontal neighbours on every ``row_step``-th
-    row (one compiled pass, :func:`~detection.detectors.kernels.neighbour_difference_median`)."""
-    median = neighbour_difference_median(gray, row_step)
-    return max(1.0, 1.4826 * median / math.sqrt(2.0))
+def coarse_regions(
+    gray: LazyGray, min_contrast: float, low_fraction: float, closing_rows: int
+) -> tuple[CoarseMap, tuple[np.ndarray, np.ndarray] | None]:
+    """Shrink the frame, measure its noise, ceiling and brightest excess, and label
+    the regions standing out of the ceiling: by a margin of at least
+    ``min_contrast``, five times the shrunk frame's noise and ``low_fraction`` of the
+    brightest excess, closed vertically over ``closing_rows`` frame rows (never under
+    3 of the shrunk frame) so thin dark stripes do not split a node.
 
-
-def ceiling_map(small: np.ndarray, block: int) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """The ceiling's level in blocks of ``small`` (uint8), ``small``'s excess over it
-    (saturating at 0), the highest excess and the ceiling's mean: block means
-    (``block`` rounded to a power of two), the darkest of each 3×3 blocks (so a node
-    lifting its block does not lift the map), spread back over ``small`` by nearest
-    neighbour, which is enough: the map only offsets a threshold that has a wide
-    margin (:func:`~detection.detectors.kernels.ceiling_and_excess`)."""
-    h, w = small.shape
-    times = max(0, min(round(math.log2(max(1, block))), int(math.log2(max(1, min(h, w))))))
-    return ceiling_and_excess(small, times)
-
-
-def coarse_map(gray: LazyGray) -> CoarseMap:
-    """Shrink the frame and measure its noise, ceiling and brightest excess."""
+    The ceiling's level is block means (BACKGROUND_BLOCK_PX, rounded to a power of
+    two), the darkest of each 3×3 blocks (so a node lifting its block does not lift
+    the map), spread back by nearest neighbour, which is enough: the map only
+    offsets a threshold that has a wide margin. Returns the map and the labels and
+    stats (as ``cv2.connectedComponentsWithStats`` gives them, but for the
+    background's row), or None when nothing stands out by the least margin (one
+    compiled call after the shrinking, :func:`~detection.detectors.kernels.coarse_regions`).
+    """
     h, w = gray.shape
     scale = candidate_scale(w, h)
     quarter = gray.green_quarter() if scale >= 4 else None
@@ -101,16 +92,10 @@ def coarse_map(gray: LazyGray) -> CoarseMap:
         small, averaged = halve(quarter, int(math.log2(scale // 4))), scale // 2  # 2×2 samples 2 px apart
     else:
         small, averaged = halve(gray[:, :], int(math.log2(scale))), scale  # gray, or a small colour frame
-    # A mean of k×k pixels has 1/k of their noise.
-    noise = pixel_noise(small) * averaged
-    ceiling, excess, peak, background = ceiling_map(small, max(2, BACKGROUND_BLOCK_PX // scale))
-    return CoarseMap(scale, excess, noise, ceiling, background, peak)
-
-
-def regions_above(coarse: CoarseMap, delta: float, closing_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Labels and stats (as ``cv2.connectedComponentsWithStats`` gives them, but for the
-    background's: :func:`~detection.detectors.kernels.label_runs`) of the shrunk frame's
-    pixels more than ``delta`` above the ceiling, closed vertically over
-    ``closing_rows`` so thin dark stripes do not split a node."""
-    _, labels, stats = label_runs(closed_mask(coarse.excess, delta, closing_rows))
-    return labels, stats
+    sh, sw = small.shape
+    block = max(2, BACKGROUND_BLOCK_PX // scale)
+    times = max(0, min(round(math.log2(block)), int(math.log2(max(1, min(sh, sw))))))
+    noise, ceiling, excess, peak, background, found, labels, stats = kernels.coarse_regions(
+        small, times, averaged, scale, min_contrast, low_fraction, max(3, closing_rows // scale), NOISE_ROW_STEP
+    )
+    return CoarseMap(scale, excess, noise, ceiling, background, peak), (labels, stats) if found else None

@@ -1006,6 +1006,7 @@ def warm_up() -> None:
     ceiling_level(small, 2, 2, 4, 1.0, 1.0)
     closed_mask(small, 1.0, 3)
     label_runs(small)
+    coarse_regions(small, 1, 4, 4, 18.0, 0.15, 3, 6)
 
 
 @njit(cache=True)
@@ -1292,6 +1293,30 @@ def closed_mask(excess, delta, rows):
         for x in range(w):
             above[y, x] = 1 if excess[y, x] > level else 0
     return _closed_columns(above, rows)
+
+
+@njit(cache=True)
+def coarse_regions(small, times, averaged, scale, min_contrast, low_fraction, closing_rows, row_step):
+    """The coarse pass on the shrunk frame ``small`` (``scale`` frame px a pixel, a
+    mean of ``averaged`` × ``averaged`` frame pixels), in one call: the frame's pixel
+    noise (neighbour differences on every ``row_step``-th row, :func:`neighbour_difference_median`,
+    times ``averaged``: a mean of k×k pixels has 1/k of their noise), the ceiling's
+    blocks and ``small``'s excess over them (:func:`ceiling_and_excess`, ``times``
+    halvings), and, unless the highest excess is under ``min_contrast`` or five
+    times the shrunk frame's noise, the regions more than the margin above the
+    ceiling (the larger of those and ``low_fraction`` of the peak), closed along
+    columns over ``closing_rows`` (:func:`closed_mask`) and labelled (:func:`label_runs`).
+
+    Returns the noise, blocks, excess, peak and ceiling mean, whether anything stands
+    out, and the labels and stats (empty when nothing does)."""
+    noise = max(1.0, 1.4826 * neighbour_difference_median(small, row_step) / math.sqrt(2.0)) * averaged
+    blocks, excess, peak, background = ceiling_and_excess(small, times)
+    small_noise = noise / scale
+    if peak < max(min_contrast, 5 * small_noise):
+        return noise, blocks, excess, peak, background, False, np.zeros((0, 0), np.int32), np.zeros((1, 5), np.int32)
+    delta = max(min_contrast, 5 * small_noise, low_fraction * peak)
+    _, labels, stats = label_runs(closed_mask(excess, delta, closing_rows))
+    return noise, blocks, excess, peak, background, True, labels, stats
 
 
 @njit(cache=True)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from detection.detectors.base import LazyGray, to_gray, without_ipp
-from detection.detectors.coarse import candidate_scale, coarse_map, regions_above
+from detection.detectors.coarse import candidate_scale, coarse_regions
 from detection.tests import frames
 
 
@@ -30,11 +30,13 @@ def test_a_gray_frame_is_read_in_place():
 
 def test_the_coarse_map_of_a_colour_frame_matches_that_of_its_gray():
     image, objects, _ = frames.render([frames.node_source(n) for n in frames.THREE_NODES], level=600.0)
-    colour, grey = coarse_map(LazyGray(image)), coarse_map(LazyGray(to_gray(image)))
+    (colour, in_colour), (grey, in_grey) = (
+        coarse_regions(LazyGray(im), 1.0, 0.3, 12) for im in (image, to_gray(image))
+    )
     assert colour.scale == grey.scale == 4
     assert colour.noise == pytest.approx(grey.noise, rel=0.5)
     assert colour.peak == pytest.approx(grey.peak, rel=0.1)
-    regions = [regions_above(coarse, 0.3 * coarse.peak, 3)[1][1:] * coarse.scale for coarse in (colour, grey)]
+    regions = [stats[1:] * coarse.scale for coarse, (_, stats) in ((colour, in_colour), (grey, in_grey))]
     assert len(regions[0]) == len(regions[1])
     for o in objects:  # every node lies in a region (its stripes may make several)
         cx, cy = o["center"]
@@ -47,3 +49,14 @@ def test_without_ipp_switches_ipp_off_and_back():
     with without_ipp():
         assert not cv2.ipp.useIPP()
     assert cv2.ipp.useIPP() == was
+
+
+def test_a_frame_with_nothing_brighter_than_its_noise_has_no_regions():
+    rng = np.random.default_rng(2)
+    flat = np.clip(rng.normal(60, 3, (480, 640)), 0, 255).astype(np.uint8)
+    coarse, regions = coarse_regions(LazyGray(flat), 18.0, 0.15, 5)
+    assert regions is None and coarse.peak < 18.0
+    flat[200:240, 300:340] = 200  # one bright square: one region, where it is
+    coarse, regions = coarse_regions(LazyGray(flat), 18.0, 0.15, 5)
+    labels, stats = regions
+    assert len(stats) == 2 and tuple(stats[1, :4] * coarse.scale) == (300, 200, 40, 40)
