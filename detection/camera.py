@@ -74,7 +74,8 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _scale(camera: Camera) -> float:
+def pixels_per_metre(camera: Camera) -> float:
+    """Pixels a metre of ceiling offset spans: ``f / h`` (DESIGN.md's camera model)."""
     if not camera.can_localise:
         raise ValueError("the camera needs focal_px, height_m and a principal point")
     return float(camera.focal_px) / float(camera.height_m)
@@ -82,21 +83,16 @@ def _scale(camera: Camera) -> float:
 
 def project(camera: Camera, pose: Pose, X, Y) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates (u, v) of ceiling points (X, Y) — DESIGN.md's formula."""
+    k = pixels_per_metre(camera)
     dx = np.asarray(X, dtype=float) - pose.x
     dy = np.asarray(Y, dtype=float) - pose.y
-    return _offsets_to_pixels(camera, dx, dy, math.cos(pose.yaw), math.sin(pose.yaw))
-
-
-def _offsets_to_pixels(camera: Camera, dx, dy, c, s) -> tuple[np.ndarray, np.ndarray]:
-    """Ceiling offsets from the camera (world axes) turned by −yaw (cosine ``c``,
-    sine ``s``) and scaled to pixels from the principal point."""
-    k = _scale(camera)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     return camera.cx + k * (c * dx + s * dy), camera.cy + k * (-s * dx + c * dy)
 
 
 def pixel_offsets_m(camera: Camera, u, v) -> np.ndarray:
     """Pixels as ceiling offsets in the camera's own frame, ``R(−θ)·(P−t)``, shape (n, 2)."""
-    k = _scale(camera)
+    k = pixels_per_metre(camera)
     u = np.asarray(u, dtype=float)
     v = np.asarray(v, dtype=float)
     return np.stack([(u - camera.cx) / k, (v - camera.cy) / k], axis=-1)
@@ -112,5 +108,5 @@ def unproject(camera: Camera, pose: Pose, u, v) -> np.ndarray:
 
 def ceiling_footprint_m(camera: Camera, width: int, height: int) -> tuple[float, float]:
     """Width and height (metres) of the ceiling area one frame sees."""
-    k = _scale(camera)
+    k = pixels_per_metre(camera)
     return width / k, height / k

@@ -50,7 +50,7 @@ from detection.camera import Camera
 from detection.detectors.base import Detection, LazyGray
 from detection.fingerprint_kernels import (
     WHOLE_SENSOR,
-    chord_means_colour,
+    colour_row_profile,
     duty_and_squareness,
     fit_bloomed,
     fit_pulse_train,
@@ -194,15 +194,7 @@ def row_profile(
     if colour is None:  # a gray frame, read in place
         frame = gray.full if isinstance(gray, LazyGray) else gray
         return gray_row_profile(frame, float(cx), float(cy), float(radius), width_share, PROFILE_REACH)
-    h, w = gray.shape
-    r0 = max(0, int(math.ceil(cy - PROFILE_REACH * radius)))
-    r1 = min(h, int(math.floor(cy + PROFILE_REACH * radius)) + 1)
-    c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
-    c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
-    if r1 - r0 < 1 or c1 - c0 < 2:
-        return np.empty(0), r0
-    # A colour frame, converted as it is averaged, pixel by pixel.
-    return chord_means_colour(*colour, r0, r1, float(cx), float(cy), float(radius), width_share), r0
+    return colour_row_profile(*colour, float(cx), float(cy), float(radius), width_share, PROFILE_REACH)
 
 
 REFINE_OFFSETS = 1.0 + np.linspace(-0.04, 0.04, 5)  # the refinement's grid, relative to the peak

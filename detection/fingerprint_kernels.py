@@ -346,19 +346,37 @@ def _rows_within(cy, radius, reach, height):
 
 
 @njit(cache=True)
-def gray_row_profile(gray, cx, cy, radius, width_share, reach):
-    """:func:`chord_means` of a gray frame over the rows within ``reach`` of the
-    radius (the columns of the widest chord, a pixel more each side), and the first
-    of those rows; an empty profile when the circle leaves no rows or columns."""
-    h, w = gray.shape
+def _profile_window(h, w, cx, cy, radius, width_share, reach):
+    """The rows [r0, r1) within ``reach`` of the radius from the centre, and the
+    columns [c0, c1) of the circle's widest chord (a pixel more each side, against
+    rounding), in a frame of h × w pixels."""
     r0, r1 = _rows_within(cy, radius, reach, h)
-    if r1 - r0 < 1:
-        return np.empty(0), r0
     c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
     c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
-    if c1 - c0 < 2:
+    return r0, r1, c0, c1
+
+
+@njit(cache=True)
+def gray_row_profile(gray, cx, cy, radius, width_share, reach):
+    """:func:`chord_means` of a gray frame over the rows within ``reach`` of the
+    radius (see :func:`_profile_window`), and the first of those rows; an empty
+    profile when the circle leaves no rows or columns."""
+    h, w = gray.shape
+    r0, r1, c0, c1 = _profile_window(h, w, cx, cy, radius, width_share, reach)
+    if r1 - r0 < 1 or c1 - c0 < 2:
         return np.empty(0), r0
     return chord_means(gray[r0:r1, c0:c1], r0, c0, w, cx, cy, radius, width_share), r0
+
+
+@njit(cache=True)
+def colour_row_profile(image, green, cx, cy, radius, width_share, reach):
+    """:func:`gray_row_profile` of a colour frame, its pixels converted as they are
+    averaged (:func:`chord_means_colour`)."""
+    h, w = image.shape[0], image.shape[1]
+    r0, r1, c0, c1 = _profile_window(h, w, cx, cy, radius, width_share, reach)
+    if r1 - r0 < 1 or c1 - c0 < 2:
+        return np.empty(0), r0
+    return chord_means_colour(image, green, r0, r1, cx, cy, radius, width_share), r0
 
 
 @njit(cache=True)
@@ -436,7 +454,7 @@ def warm_up() -> None:
     n = 12
     prof, first = gray_row_profile(np.zeros((n, 8), np.uint8), 4.0, 6.0, 5.0, 0.6, 0.92)
     for channels in (3, 4):  # BGR and BGRA frames
-        chord_means_colour(np.zeros((n, 4, channels), np.uint8), False, 0, n, 2.0, 2.0, float(n), 0.6)
+        colour_row_profile(np.zeros((n, 8, channels), np.uint8), False, 4.0, 6.0, 5.0, 0.6, 0.92)
     prof = np.arange(float(n))
     _, _, _, _, _, lo, hi, y, _ = stripe_levels(prof, first, 6.0, 5.0, n, 0.8, 0.92, 235.0, 0.15)
     stripe_period(y, False, np.ones(5), 1.6, 6.0, 0.5, 0.45)

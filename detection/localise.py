@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from detection import localise_kernels
-from detection.camera import Camera, Pose
+from detection.camera import Camera, Pose, pixels_per_metre
 from detection.detectors.base import Detection
 from detection.lights import NodeLight
 
@@ -73,7 +73,7 @@ def localise(
     radius = radii[half] if len(radii) % 2 else 0.5 * (radii[half - 1] + radii[half])
     tol = inlier_px if inlier_px is not None else max(4.0, 0.35 * radius)
     # Every pair's pose, the one most nodes agree with, refitted on them: one call.
-    scale = float(camera.focal_px) / float(camera.height_m)
+    scale = pixels_per_metre(camera)
     found, x, y, yaw, agree, residual = localise_kernels.robust_pose(
         pixels, world, float(camera.cx), float(camera.cy), scale, float(tol)
     )
@@ -105,10 +105,9 @@ def _label_by_pose(detections, nodes, camera, pose, tol) -> None:
     if not free:
         return
     open_ = [d for d in detections if d.node is None and "rejected_node" not in d.extra]
-    scale = float(camera.focal_px) / float(camera.height_m)
     under = localise_kernels.nodes_under(
         pose.x, pose.y, pose.yaw, np.array([[n.x, n.y] for n in free]), np.array([[d.cx, d.cy] for d in open_]),
-        float(camera.cx), float(camera.cy), scale, float(tol),
+        float(camera.cx), float(camera.cy), pixels_per_metre(camera), float(tol),
     )  # fmt: skip
     for d, k in zip(open_, under.tolist(), strict=True):
         if k >= 0:

@@ -66,14 +66,21 @@ def pair_poses(offsets, world):
 
 
 @njit(cache=True)
+def _pixel_of(X, Y, x, y, c, s, cx, cy, k):
+    """Where the camera at (x, y), its yaw's cosine and sine ``c``, ``s``, sees the
+    ceiling point (X, Y): :func:`detection.camera.project`, for one point."""
+    dx, dy = X - x, Y - y
+    return cx + k * (c * dx + s * dy), cy + k * (-s * dx + c * dy)
+
+
+@njit(cache=True)
 def reprojection_errors(x, y, yaw, world, pixels, cx, cy, k):
     """How far (px) the camera model puts each world point from where it is seen,
     from the pose (x, y, yaw), ``k`` pixels a metre of ceiling offset."""
     c, s = math.cos(yaw), math.sin(yaw)
     err = np.empty(world.shape[0])
     for i in range(world.shape[0]):
-        dx, dy = world[i, 0] - x, world[i, 1] - y
-        u, v = cx + k * (c * dx + s * dy), cy + k * (-s * dx + c * dy)
+        u, v = _pixel_of(world[i, 0], world[i, 1], x, y, c, s, cx, cy, k)
         err[i] = math.hypot(u - pixels[i, 0], v - pixels[i, 1])
     return err
 
@@ -123,8 +130,7 @@ def nodes_under(x, y, yaw, world, points, cx, cy, k, tol):
     m = world.shape[0]
     u, v = np.empty(m), np.empty(m)
     for j in range(m):
-        dx, dy = world[j, 0] - x, world[j, 1] - y
-        u[j], v[j] = cx + k * (c * dx + s * dy), cy + k * (-s * dx + c * dy)
+        u[j], v[j] = _pixel_of(world[j, 0], world[j, 1], x, y, c, s, cx, cy, k)
     taken = np.zeros(m, np.bool_)
     out = np.full(points.shape[0], -1, np.intp)
     for i in range(points.shape[0]):

@@ -963,9 +963,10 @@ def neighbour_difference_median(gray, row_step):
 
 
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel the detector calls, with
-    the argument types it calls them with, on tiny inputs: so the first frame a
-    process times does not pay for it."""
+    """Compile (or load from the on-disk cache) every kernel the detector calls from
+    Python, with the argument types it calls them with, on tiny inputs: so the first
+    frame a process times does not pay for it. (The kernels only other kernels call
+    are compiled into those, and need no entry of their own.)"""
     ints = np.array([1, 1, 8, 8], np.intp)
     x0, y0, w, h = (ints[i : i + 1].copy() for i in range(4))
     labels_img = np.ones((4, 4), np.int32)
@@ -976,14 +977,11 @@ def warm_up() -> None:
         taps, 18.0, 32, 4, 0.5, 1,
     )  # fmt: skip
     own_mask(labels_img, labels, 4, 0, 0, 0, 0, 8, 8)
-    share_beyond(labels_img, labels, 4, 0, 0, 0, 0, 8, 8, 4.0, 4.0, 2.0)
     points = np.zeros(3)
     fit_circles_grouped(points, points, np.zeros(3, np.intp), 1, 1)  # also called alone (circles.fit_circles)
-    ellipse_amplitude(points, points, 0.0, 0.0, 1.0)
     share_on_rectangle(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
     rectangle_and_circle_rms(points, points, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     tilted_panels(np.zeros((2, 2), np.int32), np.zeros((1, 5), np.int32), np.zeros(1, np.intp), 1.5, 0.2, 1.0, 0.0, 0.8)
-    side_straightness(points, points, 0.0, 0.0, 1.0)
     props = np.ones((2, 5))
     suppress(props, 8, 8, True, 0.35, 0.75, 2.0)
     node_size(props, np.arange(2), 8, 8, True, 2.0)
@@ -991,21 +989,14 @@ def warm_up() -> None:
     small_blocks = np.zeros((2, 2), np.uint8)
     judge(np.zeros(17), points, points, labels_img, labels, 4, 0, 0, small_blocks, 2, 2, 4, 8, 8, 4.0, 10.0,
           np.zeros(15), False, False)  # fmt: skip
-    disk_area_rows(4.0, 4.0, 2.0, 8, 8)
+    disk_area_rows(4.0, 4.0, 2.0, 8, 8)  # circles.disk_area_in_frame
     kth_smallest_u8(np.zeros((2, 2), np.uint8), 0)
-    neighbour_difference_median(np.zeros((2, 2), np.uint8), 6)
-    split_level(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 0.0, 5)
     split_parts(np.zeros((2, 2), np.uint8), np.ones((2, 2), np.uint8), 10.0, np.array([0.4, 0.65]), 0, 5, 1, 1.0)
     has_row_gap(points, 1.0)
     swept_fits(points, points, 0.0, np.array([1.0, 2.0]), 1)
     green_block_means(np.zeros((4, 4, 3), np.uint8))
     quarter_means(np.zeros((4, 4), np.uint8))
     small = np.zeros((2, 2), np.uint8)
-    ceiling_and_excess(small, 1)
-    nearest_block(0, 2, 1)
-    ceiling_level(small, 2, 2, 4, 1.0, 1.0)
-    closed_mask(small, 1.0, 3)
-    label_runs(small)
     coarse_regions(small, 1, 4, 4, 18.0, 0.15, 3, 6)
 
 

@@ -99,11 +99,12 @@ def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
         """
         import numpy as np
         from numba.core.registry import CPUDispatcher
-        from detection import fingerprint_kernels, pipeline
+        from detection import fingerprint_kernels, localise_kernels, pipeline
         from detection.detectors import circles, kernels
         from detection.tests.test_pipeline import NODES, rendered
         pipeline.warm_up_kernels()
-        every = [v for m in (kernels, fingerprint_kernels) for v in vars(m).values() if isinstance(v, CPUDispatcher)]
+        modules = (kernels, fingerprint_kernels, localise_kernels)
+        every = [v for m in modules for v in vars(m).values() if isinstance(v, CPUDispatcher)]
         before = [len(d.signatures) for d in every]
         circles.fit_circles(np.array([0.0, 4.0, 2.0]), np.array([2.0, 2.0, 0.0]), np.zeros(3, np.intp), 1)
         image, cam, _ = rendered()
