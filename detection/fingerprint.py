@@ -55,6 +55,8 @@ from detection.fingerprint_kernels import (
     fit_bloomed,
     fit_pulse_train,
     gray_row_profile,
+    quadratic_basis,
+    refine_frequency,
     stripe_levels,
     stripe_period,
 )
@@ -165,6 +167,13 @@ DIP_MIN_COUNT = 3
 DIP_SPACING_SPREAD = 0.1
 # and at most this share of the rows in dips (the rest clipped: a train of dips).
 DIP_MAX_SHARE = 0.3
+# A clipped profile's harmonic period may be an alias of its dips' spacing
+# (:func:`_aliased_dip_train`): the spacing is this many periods or more, within this
+# share, and no dip lies further than this share of the spacing off the train.
+ALIAS_MIN_FACTOR = 2
+ALIAS_FACTOR_SPREAD = 0.1
+ALIAS_OFF_TRAIN = 0.25
+ALIAS_MAX_CROSSINGS = 1.5  # a period: the profile's middle crossings, when it is searched
 # A clipped profile shallower than MIN_DEPTH is still read when its dips form such a
 # train at least this deep: shallower, each dip is a row or so a few DN down, which
 # places it only to the row (a 3000 Hz sine 14 times over full scale: 2 % off).
@@ -255,6 +264,17 @@ def read_stripes(
             return StripeReading(None, "not_periodic", periods, depth, r2)
         f = 1.0 / dip_period
         periods = f * n
+    # A clipped train of narrow dips may have been read at a multiple of its frequency:
+    # the fit is refined at the dips' spacing instead. Such a reading crosses the
+    # middle at most once a period, not twice, which spares the search most nodes.
+    if clipped and crossings < ALIAS_MAX_CROSSINGS * periods:
+        spacing = _aliased_dip_train(prof, lo, hi, 1.0 / f)
+        if spacing:
+            basis = quadratic_basis(n)
+            g, g_explained, g_half, _ = refine_frequency(y, basis, 1.0 / spacing, REFINE_OFFSETS, _aliased(n))
+            if g_explained / total >= MIN_R2_CLIPPED:
+                f, explained, explained_at_half = g, g_explained, g_half
+                periods, r2 = f * n, float(explained / total)
     # A pulse train seen over too few periods can pass its second harmonic off as
     # its frequency: when half the frequency explains the profile clearly better,
     # the true period is too long for this node.
@@ -294,6 +314,31 @@ def read_stripes(
     return StripeReading(fp, None, periods, depth, r2, duty_range)
 
 
+def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A clipped profile's dips: the centroids (weighted by the depth below the clip)
+    of its runs of rows DIP_MARGIN of the range or more below the clip that touch
+    neither end, whether each reaches below the range's middle (deep), and which rows
+    are below."""
+    below = prof < hi - DIP_MARGIN * (hi - lo)
+    middle = 0.5 * (lo + hi)
+    n = prof.size
+    centres, deep = [], []
+    i = 0
+    while i < n:
+        if not below[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and below[j]:
+            j += 1
+        if i > 0 and j < n:
+            w = hi - prof[i:j]
+            centres.append(float(np.dot(np.arange(i, j), w) / w.sum()))
+            deep.append(bool((prof[i:j] < middle).any()))
+        i = j
+    return np.asarray(centres), np.asarray(deep, dtype=bool), below
+
+
 def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
     """The spacing of a clipped profile's dips (rows), or 0 when they are not a train.
 
@@ -304,25 +349,11 @@ def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
     and left out; the dips must be DIP_MIN_COUNT or more, their spacings within
     DIP_SPACING_SPREAD of their median (none missing, none split), and the rows
     between them clipped."""
-    below = prof < hi - DIP_MARGIN * (hi - lo)
-    deep = prof < 0.5 * (lo + hi)
+    centres, deep, below = _dips(prof, lo, hi)
     n = prof.size
-    centres = []
-    i = 0
-    while i < n:
-        if not below[i]:
-            i += 1
-            continue
-        j = i
-        while j < n and below[j]:
-            j += 1
-        if deep[i:j].any() and i > 0 and j < n:
-            w = hi - prof[i:j]
-            centres.append(float(np.dot(np.arange(i, j), w) / w.sum()))
-        i = j
-    if len(centres) < DIP_MIN_COUNT:
+    c = centres[deep]
+    if c.size < DIP_MIN_COUNT:
         return 0.0
-    c = np.asarray(centres)
     spacing = np.diff(c)
     mid = float(np.median(spacing))
     if mid <= 0 or np.abs(spacing / mid - 1.0).max() > DIP_SPACING_SPREAD:
@@ -335,6 +366,34 @@ def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
         return 0.0
     k = np.arange(c.size)
     return float(np.polyfit(k, c, 1)[0])
+
+
+def _aliased_dip_train(prof: np.ndarray, lo: float, hi: float, period: float) -> float:
+    """The spacing of a clipped profile's deep dips (rows) when ``period`` (the
+    harmonic one) divides it ALIAS_MIN_FACTOR times or more, or 0.
+
+    A train of dips a row wide, in a field clipped flat, holds its harmonics at
+    nearly equal strength; sampled by the rows, those of a half or a third of its
+    period fold onto its own, and the harmonic fit there explains the profile as
+    well (on hard sets, such nodes of 5-10 rows a period were read at twice or three
+    times their frequency). The rows still show the period: the dips are that far
+    apart, and none lies between them (where blooming fills every other dip of a
+    short period, the shallow ones lie half way)."""
+    centres, deep, _ = _dips(prof, lo, hi)
+    c = centres[deep]
+    if c.size < DIP_MIN_COUNT:
+        return 0.0
+    spacing = np.diff(c)
+    mid = float(np.median(spacing))
+    factor = round(mid / period)
+    if factor < ALIAS_MIN_FACTOR or abs(mid / (factor * period) - 1.0) > ALIAS_FACTOR_SPREAD:
+        return 0.0
+    if np.abs(spacing / mid - 1.0).max() > DIP_SPACING_SPREAD:
+        return 0.0
+    phase = (centres - c[0]) / mid  # every dip, the shallow ones too, on the train
+    if np.abs(phase - np.rint(phase)).max() > ALIAS_OFF_TRAIN:
+        return 0.0
+    return mid
 
 
 def _bloomed_period(

@@ -536,10 +536,15 @@ def bloom_model(p, n, exposure, full, centre, radius, out, source, blurred, psf_
         for k in range(-psf_half, psf_half + 1):
             s += psf_taps[k + psf_half] * source[y + lead + k]
         blurred[y + BLOOM_HALO] = s
+    # Each row's excess once, into the source's rows (read no more): none off the sensor.
+    excess = source
+    for y in range(-bloom_half, n + bloom_half):
+        on_sensor = sensor[0] <= y < sensor[1]
+        excess[y + BLOOM_HALO] = max(blurred[y + BLOOM_HALO] - full, 0.0) if on_sensor else 0.0
     for i in range(n):
         spill = 0.0
-        for k in range(max(-bloom_half, sensor[0] - i), min(bloom_half, sensor[1] - 1 - i) + 1):
-            spill += bloom_taps[k + bloom_half] * max(blurred[i + BLOOM_HALO + k] - full, 0.0)
+        for k in range(-bloom_half, bloom_half + 1):
+            spill += bloom_taps[k + bloom_half] * excess[i + BLOOM_HALO + k]
         out[i] = min(full, blurred[i + BLOOM_HALO] + share * spill)
 
 

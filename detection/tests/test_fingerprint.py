@@ -5,7 +5,7 @@ import pytest
 
 from detection import fingerprint
 from detection.detectors import get_detector
-from detection.fingerprint import REFINE_OFFSETS, _dip_period, read_stripes
+from detection.fingerprint import REFINE_OFFSETS, _aliased_dip_train, _dip_period, read_stripes
 from detection.fingerprint_kernels import (
     explained_variance,
     harmonic_peak,
@@ -115,6 +115,50 @@ def test_dips_missing_at_the_profile_s_end_are_not_a_train():
     assert _dip_period(prof, 60.0, 250.0) == 0.0
     prof[[5, 10, 15]] = 60.0
     assert _dip_period(prof, 60.0, 250.0) == pytest.approx(5.0)
+
+
+# Recorded on hard seed 818001 (frame 1436): a PWM of 3485 Hz and 70 % duty (6.98 rows
+# a period, 41.1 µs rows) 2.3 times over full scale, its clipped rows within
+# CLIPPED_PROFILE_REACH: a dip a row wide every 7 rows. The harmonic fit read it at
+# 3.50 rows (twice the frequency), whose folded harmonics explain it as well.
+DIP_TRAIN = [
+    247.0, 247.0, 247.0, 116.9, 245.9, 247.0, 247.0, 247.0, 247.0, 247.0, 122.8, 247.0, 247.0, 247.0, 247.0, 247.0,
+    247.0, 125.7, 247.0, 247.0, 247.0, 247.0, 247.0, 247.0, 128.1, 247.0, 247.0, 247.0, 247.0, 247.0, 247.0, 128.2,
+    247.0, 247.0, 247.0, 247.0, 247.0, 247.0, 126.7, 247.0, 247.0, 247.0, 247.0, 247.0, 247.0, 123.4, 247.0, 247.0,
+    247.0, 247.0, 247.0, 247.0, 120.8, 247.0, 247.0, 247.0, 247.0, 247.0, 247.0, 113.8, 247.0, 247.0,
+]  # fmt: skip
+
+
+def test_a_harmonic_period_that_divides_the_dips_spacing_is_an_alias_of_it():
+    prof = np.array(DIP_TRAIN)
+    assert _aliased_dip_train(prof, 122.79, 247.0, 3.5013) == pytest.approx(7.0)
+    assert _aliased_dip_train(prof, 122.79, 247.0, 7.0) == 0.0  # read at its own period
+    assert _aliased_dip_train(prof, 122.79, 247.0, 6.2) == 0.0  # no whole number of periods
+    # Shallow dips half way between the deep ones: a period of 3.5 rows whose every
+    # other dip the rows catch between them. The harmonic reading stands.
+    halfway = prof.copy()
+    halfway[[7, 14, 21, 28, 35, 42, 49, 56]] = 200.0
+    assert _aliased_dip_train(halfway, 122.79, 247.0, 3.5013) == 0.0
+
+
+def test_a_clipped_train_of_dips_is_read_at_their_spacing_not_at_a_multiple_of_it(monkeypatch):
+    # The harmonic search is made to return twice the frequency of a 7-row dip train
+    # on a clipped node (as on the recorded frame): the reading refines the fit at
+    # the dips' spacing.
+    node = NodeLight("A", 0.0, 0.0, "pwm", 3485.0, 0.7)
+    frame = dict(row_time_us=41.1, exposure_us=102.0, level=580.0, radius_m=0.076, phase=0.1)
+    search = fingerprint.stripe_period
+
+    def twice(y, *args):
+        f, explained, half, total, refined = search(y, *args)
+        return 2.0 * f, explained, half, total, refined
+
+    monkeypatch.setattr(fingerprint, "stripe_period", twice)
+    r = reading(node, **frame)
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(3485.0, rel=0.01), r
+    monkeypatch.setattr(fingerprint, "ALIAS_MIN_FACTOR", 10**6)
+    r = reading(node, **frame)
+    assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(2 * 3485.0, rel=0.02), r
 
 
 def test_the_batched_harmonic_fit_explains_what_least_squares_does():
