@@ -15,7 +15,9 @@ profile*, then:
   When half the frequency explains the profile clearly better, the reading was a
   second harmonic of a period too long for the node (``too_few_periods``); on a
   long profile, that octave, or twice the frequency where the rows fold it above
-  the periodogram's range, is taken instead (``stripe_period``).
+  the periodogram's range, is taken instead (``stripe_period``). A clipped train of
+  dips a row wide, which the folded harmonics of a half or a third of its period
+  explain as well, is refined at the dips' spacing (``_aliased_dip_train``).
   A clipped profile of few periods is then fitted with a model of the sensor
   (pulse train, exposure window, optics' blur, blooming along the column, clip)
   whose period replaces the harmonic one where it explains the profile clearly
@@ -173,7 +175,7 @@ DIP_MAX_SHARE = 0.3
 ALIAS_MIN_FACTOR = 2
 ALIAS_FACTOR_SPREAD = 0.1
 ALIAS_OFF_TRAIN = 0.25
-ALIAS_MAX_CROSSINGS = 1.5  # a period: the profile's middle crossings, when it is searched
+ALIAS_MAX_CROSSINGS = 1.5  # the search runs below this many middle crossings a period (2 read right)
 # A clipped profile shallower than MIN_DEPTH is still read when its dips form such a
 # train at least this deep: shallower, each dip is a row or so a few DN down, which
 # places it only to the row (a 3000 Hz sine 14 times over full scale: 2 % off).
