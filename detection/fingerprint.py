@@ -341,6 +341,21 @@ def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarra
     return np.asarray(centres), np.asarray(deep, dtype=bool), below
 
 
+def _even_deep_dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:
+    """A clipped profile's dips (:func:`_dips`: all centroids, then the deep ones),
+    the deep ones' median spacing and the rows below, or None unless the deep dips
+    are DIP_MIN_COUNT or more spaced within DIP_SPACING_SPREAD of that median."""
+    centres, deep, below = _dips(prof, lo, hi)
+    c = centres[deep]
+    if c.size < DIP_MIN_COUNT:
+        return None
+    spacing = np.diff(c)
+    mid = float(np.median(spacing))
+    if mid <= 0 or np.abs(spacing / mid - 1.0).max() > DIP_SPACING_SPREAD:
+        return None
+    return centres, c, mid, below
+
+
 def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
     """The spacing of a clipped profile's dips (rows), or 0 when they are not a train.
 
@@ -351,18 +366,13 @@ def _dip_period(prof: np.ndarray, lo: float, hi: float) -> float:
     and left out; the dips must be DIP_MIN_COUNT or more, their spacings within
     DIP_SPACING_SPREAD of their median (none missing, none split), and the rows
     between them clipped."""
-    centres, deep, below = _dips(prof, lo, hi)
-    n = prof.size
-    c = centres[deep]
-    if c.size < DIP_MIN_COUNT:
+    train = _even_deep_dips(prof, lo, hi)
+    if train is None:
         return 0.0
-    spacing = np.diff(c)
-    mid = float(np.median(spacing))
-    if mid <= 0 or np.abs(spacing / mid - 1.0).max() > DIP_SPACING_SPREAD:
-        return 0.0
+    _, c, mid, below = train
     # Nor may the profile run on further than a spacing past the first or last dip
     # (dips missed there: blooming filled them, and the train seen is not the node's).
-    if max(c[0], n - 1 - c[-1]) > (1.0 + DIP_SPACING_SPREAD) * mid:
+    if max(c[0], prof.size - 1 - c[-1]) > (1.0 + DIP_SPACING_SPREAD) * mid:
         return 0.0
     if below.mean() > DIP_MAX_SHARE:
         return 0.0
@@ -381,16 +391,12 @@ def _aliased_dip_train(prof: np.ndarray, lo: float, hi: float, period: float) ->
     times their frequency). The rows still show the period: the dips are that far
     apart, and none lies between them (where blooming fills every other dip of a
     short period, the shallow ones lie half way)."""
-    centres, deep, _ = _dips(prof, lo, hi)
-    c = centres[deep]
-    if c.size < DIP_MIN_COUNT:
+    train = _even_deep_dips(prof, lo, hi)
+    if train is None:
         return 0.0
-    spacing = np.diff(c)
-    mid = float(np.median(spacing))
+    centres, c, mid, _ = train
     factor = round(mid / period)
     if factor < ALIAS_MIN_FACTOR or abs(mid / (factor * period) - 1.0) > ALIAS_FACTOR_SPREAD:
-        return 0.0
-    if np.abs(spacing / mid - 1.0).max() > DIP_SPACING_SPREAD:
         return 0.0
     phase = (centres - c[0]) / mid  # every dip, the shallow ones too, on the train
     if np.abs(phase - np.rint(phase)).max() > ALIAS_OFF_TRAIN:

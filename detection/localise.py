@@ -98,13 +98,13 @@ def localise(
 
 def _label_by_pose(detections, nodes, camera, pose, tol) -> None:
     """Name unidentified detections after the unclaimed node the pose puts under them."""
-    if all(d.node is not None or "rejected_node" in d.extra for d in detections):
+    open_ = [d for d in detections if d.node is None and "rejected_node" not in d.extra]
+    if not open_:
         return
     claimed = {d.node for d in detections if d.node}
     free = [n for n in nodes if n.name not in claimed]
     if not free:
         return
-    open_ = [d for d in detections if d.node is None and "rejected_node" not in d.extra]
     under = localise_kernels.nodes_under(
         pose.x, pose.y, pose.yaw, np.array([[n.x, n.y] for n in free]), np.array([[d.cx, d.cy] for d in open_]),
         float(camera.cx), float(camera.cy), pixels_per_metre(camera), float(tol),
