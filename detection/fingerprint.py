@@ -23,7 +23,10 @@ profile*, then:
   whose period replaces the harmonic one where it explains the profile clearly
   better (``_bloomed_period``; fitted to the rows out to PROFILE_REACH, a dip more
   at each end); a short profile below full scale, with a pulse train's
-  exposure-window mean times a quadratic envelope (``_pulse_train_period``);
+  exposure-window mean times a quadratic envelope (``_pulse_train_period``).
+  A clipped node's halo beside the disk, lit while the same rows expose, shows its
+  stripes below full scale: where the pulse train's model explains it, its period
+  and the chord's are averaged (``_halo_period``);
 - **duty cycle**: the share of rows above the middle of the profile's range,
   counted over whole periods. Exact for an exposure-blurred PWM while the node is
   not saturated; saturation clips the top and biases it upwards by at most the
@@ -57,8 +60,10 @@ from detection.fingerprint_kernels import (
     fit_bloomed,
     fit_pulse_train,
     gray_row_profile,
+    halo_band_means,
     quadratic_basis,
     refine_frequency,
+    rows_within,
     stripe_levels,
     stripe_period,
 )
@@ -160,6 +165,29 @@ PULSE_FIT_MAX_SHIFT = 0.05
 # 0.34 (it runs on one hard frame in 12, so its cost moves the median frame's).
 PULSE_FIT_PHASES = np.array([0.0, 0.5])
 PULSE_FIT_DUTIES = np.array([0.5])
+# Far over full scale, the chord's rows are clipped flat, and its period rests on the
+# few rows that are not; its readings were 1-2.6 % off where its models fail. The
+# lens's halo (veiling glare) beside the disk takes its light while the same rows
+# expose, so it carries the same stripes below full scale (:func:`_halo_period`):
+# rows HALO_REACH of the radius from the centre, each the mean of its pixels below
+# SATURATED_DN that lie HALO_NEAR to HALO_FAR px beyond the circle's edge (past the
+# optics' blur and the sideways bloom), fitted with the pulse train's model.
+HALO_NEAR, HALO_FAR = 3.0, 12.0
+HALO_REACH = 0.9
+HALO_MAX_PERIODS = 10.0  # with more periods in view the chord's reading is good already
+# Its rows must hold this many periods: over fewer, the pulse train's fit moves its
+# period by several per cent and still explains the rows (a node of 2.2 periods
+# there was read 8 % slow, its fit explaining 0.97 of them).
+HALO_MIN_PERIODS = 3.0
+# The halo's swing is a few DN, so its reading is noisier (a median error of 0.2 %,
+# against 0.06 % by the chord) but it fails elsewhere: where its fit explains nearly
+# all of a swing this large, the two readings are averaged. On 4 hard sets of 1 600
+# frames, of 495 resolvable clipped nodes, 489 were then within 1 %, against 485; the
+# halo's reading alone, 486.
+HALO_MIN_R2 = 0.93
+HALO_MIN_SWING = 4.0  # DN: the standard deviation of the halo's rows
+HALO_MAX_SHIFT = 0.07  # of the chord's period
+HALO_FIT_DUTIES = np.array([0.3, 0.5, 0.7])
 # A clipped profile three harmonics do not explain may still be a train of narrow
 # dips (:func:`_dip_period`): rows below the clip by this share of the range are a
 # dip's (its centroid weighted by the depth), one of them below the range's middle;
@@ -296,6 +324,11 @@ def read_stripes(
     elif not clipped and periods < PULSE_FIT_MAX_PERIODS and exposure_rows:
         period_rows = _pulse_train_period(prof, period_rows, exposure_rows, harmonic_residual)
         periods = n / period_rows
+    if clipped and exposure_rows and periods < HALO_MAX_PERIODS:
+        halo = _halo_period(gray, det, period_rows, exposure_rows)
+        if halo:
+            period_rows = 0.5 * (period_rows + halo)
+            periods = n / period_rows
     whole = int(math.floor(periods)) * period_rows
     duty, squareness = duty_and_squareness(prof, max(2, int(round(whole))), lo, hi)
     # A sine is symmetric: half its period above its middle. A PWM far from 50 % duty
@@ -442,6 +475,37 @@ def _pulse_train_period(prof: np.ndarray, period: float, exposure: float, harmon
     too_much_left = cost / prof.size > PULSE_FIT_MAX_RESIDUAL_SHARE * harmonic_residual
     if too_much_left or abs(fitted[0] / period - 1.0) > PULSE_FIT_MAX_SHIFT:
         return period
+    return float(fitted[0])
+
+
+def halo_profile(gray: np.ndarray | LazyGray, cx: float, cy: float, radius: float) -> np.ndarray | None:
+    """The halo's rows beside a circle (see HALO_NEAR): each row's mean of its pixels
+    HALO_NEAR to HALO_FAR px beyond the edge, on either side, below SATURATED_DN; None
+    when a row has no such pixel (the frame's edge, a clipped halo) or the rows are
+    fewer than MIN_ROWS."""
+    h, w = gray.shape[:2]
+    r0, r1 = rows_within(cy, radius, HALO_REACH, h)
+    c0 = max(0, int(math.floor(cx - radius - HALO_FAR)))
+    c1 = min(w, int(math.ceil(cx + radius + HALO_FAR)) + 1)
+    if r1 - r0 < MIN_ROWS or c1 <= c0:
+        return None
+    prof = halo_band_means(gray[r0:r1, c0:c1], r0, c0, cx, cy, radius, HALO_NEAR, HALO_FAR, SATURATED_DN)
+    return None if np.isnan(prof).any() else prof
+
+
+def _halo_period(gray: np.ndarray | LazyGray, det: Detection, period: float, exposure: float) -> float | None:
+    """The period of the pulse-train model fitted to a clipped node's halo
+    (:func:`halo_profile`) near ``period`` (the chord's), or None when the halo is too
+    faint or the model does not explain it (a sine's halo, another light beside it)."""
+    prof = halo_profile(gray, det.cx, det.cy, det.radius)
+    if prof is None or prof.size < HALO_MIN_PERIODS * period or float(prof.std()) < HALO_MIN_SWING:
+        return None
+    fitted, cost = fit_pulse_train(
+        prof, exposure, period, BLOOM_FIT_PHASES, HALO_FIT_DUTIES, BLOOM_FIT_FIRST_STEPS, BLOOM_FIT_STEPS
+    )
+    total = float(np.sum((prof - prof.mean()) ** 2))
+    if 1.0 - cost / total < HALO_MIN_R2 or abs(fitted[0] / period - 1.0) > HALO_MAX_SHIFT:
+        return None
     return float(fitted[0])
 
 

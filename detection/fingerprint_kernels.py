@@ -7,8 +7,9 @@ Each kernel here is one stage of the reading as one call: the row profile, its
 levels and quadratic detrend, the harmonic-weighted periodogram peak (NumPy's
 FFT, which rocket-fft compiles in), the least-squares 3-harmonic refinement (every grid
 frequency's 9×9 normal equations solved in place), the duty / squareness
-counts, and the model fits of a short profile (a clipped one's sensor model, an
-unclipped one's pulse train) by Levenberg-Marquardt least squares. The maths and
+counts, the halo's rows beside a clipped node, and the model fits of a short
+profile (a clipped one's sensor model, an unclipped one's pulse train, a halo's
+pulse train) by Levenberg-Marquardt least squares. The maths and
 thresholds are those of the NumPy code they replace (kept as references in
 ``detection/tests/numpy_reference.py`` and compared in
 ``detection/tests/test_kernels.py``). ``cache=True`` keeps the compiled code on
@@ -79,6 +80,27 @@ def chord_means_colour(image, green, r0, r1, cx, cy, radius, width_share):
         out[n] = total / (right - left)
         n += 1
     return out[:n]
+
+
+@njit(cache=True)
+def halo_band_means(region, r0, c0, cx, cy, radius, near, far, cap):
+    """Each row's mean of the pixels of ``region`` (the frame's rows from ``r0``,
+    columns from ``c0``) that lie ``near`` to ``far`` px beyond the circle's edge
+    along the row, on either side, and below ``cap``; NaN for a row with none."""
+    rows, w = region.shape
+    out = np.empty(rows)
+    for i in range(rows):
+        chord = math.sqrt(max(radius * radius - (r0 + i - cy) ** 2, 0.0))
+        total = 0.0
+        count = 0
+        for side in (-1.0, 1.0):
+            a, b = cx + side * (chord + near) - c0, cx + side * (chord + far) - c0
+            for x in range(max(int(math.ceil(min(a, b))), 0), min(int(math.floor(max(a, b))), w - 1) + 1):
+                if region[i, x] < cap:
+                    total += region[i, x]
+                    count += 1
+        out[i] = total / count if count else np.nan
+    return out
 
 
 @njit(cache=True)
@@ -340,7 +362,7 @@ def quadratic_basis(n):
 
 
 @njit(cache=True)
-def _rows_within(cy, radius, reach, height):
+def rows_within(cy, radius, reach, height):
     """The frame rows [first, end) within ``reach`` of the radius from the centre."""
     return max(0, int(math.ceil(cy - reach * radius))), min(height, int(math.floor(cy + reach * radius)) + 1)
 
@@ -350,7 +372,7 @@ def _profile_window(h, w, cx, cy, radius, width_share, reach):
     """The rows [r0, r1) within ``reach`` of the radius from the centre, and the
     columns [c0, c1) of the circle's widest chord (a pixel more each side, against
     rounding), in a frame of h × w pixels."""
-    r0, r1 = _rows_within(cy, radius, reach, h)
+    r0, r1 = rows_within(cy, radius, reach, h)
     c0 = min(w, max(0, int(math.floor(cx - width_share * radius)) - 1))
     c1 = min(w, max(0, int(math.ceil(cx + width_share * radius)) + 2))
     return r0, r1, c0, c1
@@ -396,8 +418,8 @@ def stripe_levels(prof, first, cy, radius, height, clipped_reach, model_reach, s
     for i in range(size):
         peak = max(peak, prof[i])
     if size and peak >= saturated:
-        r0, r1 = _rows_within(cy, radius, clipped_reach, height)
-        w0, w1 = _rows_within(cy, radius, model_reach, height)
+        r0, r1 = rows_within(cy, radius, clipped_reach, height)
+        w0, w1 = rows_within(cy, radius, model_reach, height)
         start, end = min(max(r0 - first, 0), size), min(max(r1 - first, 0), size)
         model_start, model_end = min(max(w0 - first, 0), size), min(max(w1 - first, 0), size)
         model_first = w0
@@ -462,6 +484,9 @@ def warm_up() -> None:
     one = np.ones(1)
     fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1, 0, n)
     fit_pulse_train(prof, 1.0, 4.0, np.zeros(1), one, 1, 1)
+    block = np.zeros((n, 8), np.uint8)
+    for region in (block, block[:, 1:]):  # a converted region, and a gray frame's view
+        halo_band_means(region, 0, 0, 4.0, 6.0, 2.0, 1.0, 3.0, 235.0)
 
 
 # --- Bloom-aware fit of a clipped profile (detection.fingerprint._bloomed_period) ---

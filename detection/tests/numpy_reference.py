@@ -445,3 +445,23 @@ def bloom_model_reference(
     on_sensor = (rows >= sensor[0]) & (rows < sensor[1])
     spill = np.convolve(np.where(on_sensor, np.maximum(blurred - full, 0.0), 0.0), bloom, "valid")
     return np.minimum(full, blurred[hb : hb + n] + share * spill)
+
+
+def halo_profile_reference(
+    gray: np.ndarray, cx: float, cy: float, radius: float, near: float, far: float, reach: float, cap: float
+) -> np.ndarray | None:
+    """Each row's mean of the pixels ``near`` to ``far`` px beyond the circle's edge
+    along the row (either side) and below ``cap``, for the rows within ``reach`` of the
+    radius from the centre; None when a row has no such pixel."""
+    h, w = gray.shape
+    r0 = max(0, int(math.ceil(cy - reach * radius)))
+    r1 = min(h, int(math.floor(cy + reach * radius)) + 1)
+    if r1 <= r0:
+        return None
+    rows = np.arange(r0, r1)[:, None]
+    beyond = np.abs(np.arange(w)[None, :] - cx) - np.sqrt(np.maximum(radius * radius - (rows - cy) ** 2, 0.0))
+    region = gray[r0:r1].astype(float)
+    keep = (beyond >= near) & (beyond <= far) & (region < cap)
+    if not keep.any(axis=1).all():
+        return None
+    return (region * keep).sum(axis=1) / keep.sum(axis=1)

@@ -5,6 +5,7 @@ import pytest
 
 from detection import fingerprint
 from detection.detectors import get_detector
+from detection.evaluation import frame_inputs
 from detection.fingerprint import REFINE_OFFSETS, _aliased_dip_train, _dip_period, read_stripes
 from detection.fingerprint_kernels import (
     explained_variance,
@@ -14,8 +15,12 @@ from detection.fingerprint_kernels import (
     refine_frequency,
     stripe_period,
 )
+from detection.imageio import decode_image
 from detection.lights import NodeLight
+from detection.pipeline import process_frame
+from detection.render.dataset import frame_record, render_spec
 from detection.render.frame import Optics
+from detection.render.presets import sample_frame
 from detection.tests import frames
 
 
@@ -485,3 +490,63 @@ def test_a_sine_is_not_read_at_half_its_frequency_on_a_long_profile(monkeypatch,
     assert r.periods >= fingerprint.OCTAVE_MIN_PERIODS
     assert r.fingerprint is not None and r.fingerprint.frequency_hz == pytest.approx(frequency, rel=0.005), r
     assert lax.fingerprint is not None and lax.fingerprint.frequency_hz == pytest.approx(0.5 * frequency, rel=0.01)
+
+
+def _clipped_node_with_halo(frequency: float, halo_fraction: float, modulation: str = "pwm"):
+    """A node 1500 DN fully on (some 6 times full scale), 30 px in radius, with 20 µs
+    rows and a 60 µs exposure, whose halo holds ``halo_fraction`` of its light: the
+    green channel and its detection."""
+    cam = frames.camera(row_time_us=20.0, exposure_us=60.0)
+    optics = Optics(
+        halo_fraction=halo_fraction, halo_sigma_rel=0.7, jpeg_quality=None, background_dn=10.0, read_noise_dn=1.0
+    )
+    node = frames.node_source(NodeLight("A", 0.0, 0.0, modulation, frequency, 0.3), radius_m=0.06)
+    image, _, _ = frames.render([node], cam=cam, level=1500.0, optics=optics)
+    (det,) = get_detector("blob").detect(image)
+    return image[:, :, 1], det
+
+
+@pytest.mark.parametrize("frequency", [3000.0, 4000.0, 5000.0])
+def test_a_clipped_node_s_halo_shows_its_period_below_full_scale(frequency):
+    gray, det = _clipped_node_with_halo(frequency, 0.08)
+    period = 1e6 / (frequency * 20.0)
+    prof = fingerprint.halo_profile(gray, det.cx, det.cy, det.radius)
+    assert gray.max() == 255 and prof.max() < fingerprint.SATURATED_DN
+    # From a start 3 % off, as a chord's reading may be, to within 0.5 %.
+    assert fingerprint._halo_period(gray, det, 1.03 * period, 3.0) == pytest.approx(period, rel=0.005)
+
+
+def test_a_faint_halo_is_not_read():
+    gray, det = _clipped_node_with_halo(4000.0, 0.003)
+    assert fingerprint.halo_profile(gray, det.cx, det.cy, det.radius).std() < fingerprint.HALO_MIN_SWING
+    assert fingerprint._halo_period(gray, det, 12.5, 3.0) is None
+
+
+def test_a_halo_of_fewer_than_three_periods_is_not_read(monkeypatch):
+    # 1500 Hz: 33 rows a period, 1.7 periods in the halo's 56 rows.
+    gray, det = _clipped_node_with_halo(1500.0, 0.08)
+    assert fingerprint._halo_period(gray, det, 33.3, 3.0) is None
+    monkeypatch.setattr(fingerprint, "HALO_MIN_PERIODS", 1.0)
+    assert fingerprint._halo_period(gray, det, 33.3, 3.0) is not None
+
+
+def test_a_hard_frame_s_clipped_node_is_read_within_1_percent_with_its_halo(monkeypatch):
+    # Hard set 404344, frame 1500 (1 280 × 720, JPEG 75): node-4, 3.2 times over full
+    # scale, 3.45 periods across; the chord alone reads it 1.06 % slow, and with its
+    # halo's reading (5.6 % of its light, 6 DN of swing) 0.46 % slow.
+    rng = np.random.default_rng(np.random.SeedSequence(404344).spawn(1501)[1500])
+    spec = sample_frame("hard", rng)
+    rendered = render_spec(spec, rng)
+    record = frame_record(spec, rendered, "frame" + rendered.extension)
+    gray = decode_image(rendered.encoded, "frame", gray=True)
+    camera, nodes = frame_inputs(record)
+    truth = next(o["fingerprint"]["frequency_hz"] for o in record["objects"] if o["name"] == "node-4")
+
+    def node_4_error() -> float:
+        result = process_frame(gray, camera, nodes, get_detector("blob"))
+        (det,) = [d for d in result.detections if d.node == "node-4"]
+        return det.fingerprint.frequency_hz / truth - 1.0
+
+    assert abs(node_4_error()) < 0.006
+    monkeypatch.setattr(fingerprint, "HALO_MAX_PERIODS", 0.0)
+    assert abs(node_4_error()) > 0.01

@@ -12,7 +12,17 @@ from detection import fingerprint_kernels as fk
 from detection.detectors import kernels
 from detection.detectors.base import LazyGray
 from detection.detectors.blob import RIM_TAPS
-from detection.fingerprint import BLOOM_FIT_MIN_R2, REFINE_OFFSETS, row_profile
+from detection.fingerprint import (
+    BLOOM_FIT_MIN_R2,
+    HALO_FAR,
+    HALO_NEAR,
+    HALO_REACH,
+    MIN_ROWS,
+    REFINE_OFFSETS,
+    SATURATED_DN,
+    halo_profile,
+    row_profile,
+)
 from detection.fingerprint_kernels import (
     colliding_harmonics,
     duty_and_squareness,
@@ -292,6 +302,47 @@ def test_a_colour_frames_row_profile_is_that_of_its_gray(channels, cx, cy, radiu
     np.testing.assert_array_equal(
         row_profile(green, cx, cy, radius)[0], row_profile(image[:, :, 1].copy(), cx, cy, radius)[0]
     )
+
+
+@pytest.mark.parametrize(
+    ("cx", "cy", "radius"),
+    [
+        (60.3, 40.7, 20.0),  # rows 30-34 from the right band alone
+        (8.0, 60.0, 15.0),  # its left band beyond the frame's edge
+        (8.0, 40.0, 15.0),  # and its right one clipped in rows 30-34: none
+        (100.2, 12.0, 9.0),  # its right band cut by the edge, and its top rows
+        (60.0, 40.0, 3.0),  # too few rows
+        (60.0, 40.0, 70.0),  # no band inside the frame
+    ],
+)
+def test_the_halo_profile_matches_the_numpy_reference(cx, cy, radius):
+    rng = np.random.default_rng(1)
+    gray = rng.integers(0, 256, (80, 120)).astype(np.uint8)
+    gray[30:35, :60] = 255  # clipped rows on the left: the right band's pixels alone
+    expected = ref.halo_profile_reference(gray, cx, cy, radius, HALO_NEAR, HALO_FAR, HALO_REACH, SATURATED_DN)
+    if expected is not None and expected.size < MIN_ROWS:
+        expected = None
+    prof = halo_profile(gray, cx, cy, radius)
+    if expected is None:
+        assert prof is None
+    else:
+        np.testing.assert_allclose(prof, expected, rtol=1e-12)
+
+
+def test_a_row_with_no_halo_pixel_leaves_no_halo_profile():
+    gray = np.full((80, 120), 40, np.uint8)
+    gray[38, :] = 255  # a row clipped across the frame
+    assert halo_profile(gray, 60.0, 40.0, 20.0) is None
+    gray[38, :] = 40
+    np.testing.assert_array_equal(halo_profile(gray, 60.0, 40.0, 20.0), 40.0)
+
+
+@pytest.mark.parametrize("channels", [3, 4])
+def test_a_colour_frames_halo_profile_is_that_of_its_gray(channels):
+    rng = np.random.default_rng(channels)
+    image = rng.integers(0, 235, (80, 120, channels), dtype=np.uint8)
+    gray = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY if channels == 4 else cv2.COLOR_BGR2GRAY)
+    np.testing.assert_array_equal(halo_profile(LazyGray(image), 60.3, 40.7, 20.0), halo_profile(gray, 60.3, 40.7, 20.0))
 
 
 def _profiles():
