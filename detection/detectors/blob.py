@@ -161,9 +161,11 @@ class _Candidate:
                           self.scale, self.area)  # fmt: skip
 
 
-@dataclass
+@dataclass(frozen=True)
 class BlobDetector:
-    """Threshold, row-edge points, robust circle fit, stripe grouping, verdict."""
+    """Threshold, row-edge points, robust circle fit, stripe grouping, verdict.
+    Its settings are fixed once it is made (it keeps no state between frames), so the
+    thresholds the compiled verdict reads are built once (:attr:`judge_params`)."""
 
     name: str = "blob"
     low_fraction: float = 0.15  # candidate margin, share of the frame's peak above background
@@ -203,7 +205,7 @@ class BlobDetector:
         coarse, regions = coarse_regions(gray, self.min_contrast_dn, self.low_fraction, self.closing_rows)
         if regions is None:
             return []
-        frame = _Frame(gray, w, h, rmin, rmax, coarse, self.judge_params())
+        frame = _Frame(gray, w, h, rmin, rmax, coarse, self.judge_params)
         scale, (labels, stats) = coarse.scale, regions
         comps, loose = [], []
         for i, (x, y, cw, ch, area) in enumerate(stats[1:].tolist(), start=1):
@@ -641,6 +643,7 @@ class BlobDetector:
             return "tilted bar"
         return kernels.REJECTIONS[code]
 
+    @functools.cached_property
     def judge_params(self) -> np.ndarray:
         """The thresholds :func:`.kernels.judge` reads (its P_* indices)."""
         return np.array(

@@ -759,7 +759,7 @@ def _judged(change=None, xs=None, ys=None, partial=False, allow_straight=False, 
     for index, value in (change or {}).items():
         cand[index] = value
     ceiling = np.full((15, 20), 30, np.uint8)  # blocks of 32 px over a 160 × 120 shrunk frame
-    params = BlobDetector().judge_params()
+    params = BlobDetector().judge_params
     code, bar = kernels.judge(
         cand, xs, ys, label_img, np.array([1], np.int32), 1, 0, 0, ceiling, 120, 160, 4, 640, 480, 4.0, 144.0,
         params, partial, allow_straight,
