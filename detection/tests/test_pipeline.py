@@ -94,13 +94,16 @@ def test_compiling_the_kernels_is_no_frames_time(monkeypatch):
 
 def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
     # In a fresh process (another test may have compiled them already): after the
-    # warm-up, the kernels the Python code calls itself find their compiled version.
+    # warm-up, the kernels the Python code calls itself find their compiled version,
+    # on frames that take the reading's common paths and its halo's.
     script = textwrap.dedent(
         """
         import numpy as np
         from numba.core.registry import CPUDispatcher
         from detection import fingerprint_kernels, localise_kernels, pipeline
         from detection.detectors import circles, kernels
+        from detection.render.frame import Optics
+        from detection.tests import frames
         from detection.tests.test_pipeline import NODES, rendered
         pipeline.warm_up_kernels()
         modules = (kernels, fingerprint_kernels, localise_kernels)
@@ -109,6 +112,11 @@ def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
         circles.fit_circles(np.array([0.0, 4.0, 2.0]), np.array([2.0, 2.0, 0.0]), np.zeros(3, np.intp), 1)
         image, cam, _ = rendered()
         pipeline.process_frame(image, cam, NODES)
+        # A node far over full scale, whose halo is read too: as a colour and a gray frame.
+        halo = Optics(halo_fraction=0.08, halo_sigma_rel=0.7, jpeg_quality=None, background_dn=10.0)
+        clipped, _, _ = frames.render([frames.node_source(NODES[1], radius_m=0.06)], cam=cam, level=1500.0, optics=halo)
+        for frame in (clipped, clipped[:, :, 1].copy()):
+            pipeline.process_frame(frame, cam, NODES)
         print([d.py_func.__name__ for d, n in zip(every, before) if len(d.signatures) != n])
         """
     )
