@@ -480,10 +480,12 @@ def warm_up() -> None:
     prof = np.arange(float(n))
     _, _, _, _, _, lo, hi, y, _ = stripe_levels(prof, first, 6.0, 5.0, n, 0.8, 0.92, 235.0, 0.15)
     stripe_period(y, False, np.ones(5), 1.6, 6.0, 0.5, 0.45)
+    refine_frequency(y, quadratic_basis(n), 0.25, np.ones(5), False)  # the dip train's refit
     duty_and_squareness(prof, 2, lo, hi)
     one = np.ones(1)
     fit_bloomed(np.minimum(prof, 0.5 * n), 1.0, 0.5 * n, 0.5 * n, float(n), 4.0, 0.0, np.zeros(1), one, one, 1, 1, 0, n)
     fit_pulse_train(prof, 1.0, 4.0, np.zeros(1), one, 1, 1)
+    rows_within(6.0, 5.0, 0.9, n)
     block = np.zeros((n, 8), np.uint8)
     for region in (block, block[:, 1:]):  # a converted region, and a gray frame's view
         halo_band_means(region, 0, 0, 4.0, 6.0, 2.0, 1.0, 3.0, 235.0)
