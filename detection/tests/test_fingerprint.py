@@ -492,15 +492,15 @@ def test_a_sine_is_not_read_at_half_its_frequency_on_a_long_profile(monkeypatch,
     assert lax.fingerprint is not None and lax.fingerprint.frequency_hz == pytest.approx(0.5 * frequency, rel=0.01)
 
 
-def _clipped_node_with_halo(frequency: float, halo_fraction: float, modulation: str = "pwm"):
-    """A node 1500 DN fully on (some 6 times full scale), 30 px in radius, with 20 µs
-    rows and a 60 µs exposure, whose halo holds ``halo_fraction`` of its light: the
-    green channel and its detection."""
+def _clipped_node_with_halo(frequency: float, halo_fraction: float):
+    """A PWM node 1500 DN fully on (some 6 times full scale), 30 px in radius, with
+    20 µs rows and a 60 µs exposure, whose halo holds ``halo_fraction`` of its light:
+    the green channel and its detection."""
     cam = frames.camera(row_time_us=20.0, exposure_us=60.0)
     optics = Optics(
         halo_fraction=halo_fraction, halo_sigma_rel=0.7, jpeg_quality=None, background_dn=10.0, read_noise_dn=1.0
     )
-    node = frames.node_source(NodeLight("A", 0.0, 0.0, modulation, frequency, 0.3), radius_m=0.06)
+    node = frames.node_source(NodeLight("A", 0.0, 0.0, "pwm", frequency, 0.3), radius_m=0.06)
     image, _, _ = frames.render([node], cam=cam, level=1500.0, optics=optics)
     (det,) = get_detector("blob").detect(image)
     return image[:, :, 1], det

@@ -95,13 +95,23 @@ def test_compiling_the_kernels_is_no_frames_time(monkeypatch):
 def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
     # In a fresh process (another test may have compiled them already): after the
     # warm-up, the kernels the Python code calls itself find their compiled version,
-    # on frames that take the reading's common paths and its halo's.
+    # on frames that take the reading's common paths, its halo's, and on hard frames.
+    # With the kernels loaded from numba's on-disk cache, as a worker starts them: one
+    # compiled afresh also registers the signatures of the kernels compiled into it, so
+    # a process that compiles them passes whatever the warm-up leaves out. A first
+    # process fills the cache.
+    warm = "from detection import pipeline; pipeline.warm_up_kernels()"
+    filled = subprocess.run([sys.executable, "-c", warm], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert filled.returncode == 0, filled.stderr
     script = textwrap.dedent(
         """
         import numpy as np
         from numba.core.registry import CPUDispatcher
         from detection import fingerprint_kernels, localise_kernels, pipeline
         from detection.detectors import circles, kernels
+        from detection.evaluation import frame_inputs
+        from detection.imageio import decode_image
+        from detection.render.dataset import frame_record, frame_specs, render_spec
         from detection.render.frame import Optics
         from detection.tests import frames
         from detection.tests.test_pipeline import NODES, rendered
@@ -117,6 +127,12 @@ def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
         clipped, _, _ = frames.render([frames.node_source(NODES[1], radius_m=0.06)], cam=cam, level=1500.0, optics=halo)
         for frame in (clipped, clipped[:, :, 1].copy()):
             pipeline.process_frame(frame, cam, NODES)
+        # And hard frames, decoded as a worker decodes them (two of these 50 took paths
+        # the frames above do not: a dip train's refit, a halo's row span).
+        for spec, rng in frame_specs("hard", 777001, 50):
+            done = render_spec(spec, rng)
+            camera, lights = frame_inputs(frame_record(spec, done, "frame" + done.extension))
+            pipeline.process_frame(decode_image(done.encoded, "frame", gray=True), camera, lights)
         print([d.py_func.__name__ for d, n in zip(every, before) if len(d.signatures) != n])
         """
     )
