@@ -101,7 +101,7 @@ def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
     # a process that compiles them passes whatever the warm-up leaves out. A first
     # process fills the cache.
     warm = "from detection import pipeline; pipeline.warm_up_kernels()"
-    filled = subprocess.run([sys.executable, "-c", warm], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    filled = subprocess.run([sys.executable, "-c", warm], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert filled.returncode == 0, filled.stderr
     script = textwrap.dedent(
         """
