@@ -454,8 +454,7 @@ def _bloomed_period(
     ``harmonic_residual``, its mean square a row) when the model does not explain
     the profile clearly better (``prof``: its rows to BLOOM_FIT_REACH)."""
     fitted, cost = _fit_bloomed(prof, exposure, hi, centre, radius, period, lo, sensor)
-    total = float(np.sum((prof - prof.mean()) ** 2))
-    if total <= 0 or 1.0 - cost / total < BLOOM_FIT_MIN_R2 or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
+    if _explained_share(prof, cost) < BLOOM_FIT_MIN_R2 or abs(fitted[0] / period - 1.0) > BLOOM_FIT_MAX_SHIFT:
         return period
     if cost / prof.size > BLOOM_FIT_MAX_RESIDUAL_SHARE * harmonic_residual:
         return period
@@ -503,10 +502,16 @@ def _halo_period(gray: np.ndarray | LazyGray, det: Detection, period: float, exp
     fitted, cost = fit_pulse_train(
         prof, exposure, period, BLOOM_FIT_PHASES, HALO_FIT_DUTIES, BLOOM_FIT_FIRST_STEPS, BLOOM_FIT_STEPS
     )
-    total = float(np.sum((prof - prof.mean()) ** 2))
-    if 1.0 - cost / total < HALO_MIN_R2 or abs(fitted[0] / period - 1.0) > HALO_MAX_SHIFT:
+    if _explained_share(prof, cost) < HALO_MIN_R2 or abs(fitted[0] / period - 1.0) > HALO_MAX_SHIFT:
         return None
     return float(fitted[0])
+
+
+def _explained_share(prof: np.ndarray, cost: float) -> float:
+    """The share of the profile's variance a model fit leaving ``cost`` (its sum of
+    squares) explains; 0 for a flat profile."""
+    total = float(np.sum((prof - prof.mean()) ** 2))
+    return 1.0 - cost / total if total > 0 else 0.0
 
 
 def _fit_bloomed(

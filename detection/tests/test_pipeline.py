@@ -127,8 +127,8 @@ def test_warming_up_leaves_no_kernel_for_a_frame_to_compile():
         clipped, _, _ = frames.render([frames.node_source(NODES[1], radius_m=0.06)], cam=cam, level=1500.0, optics=halo)
         for frame in (clipped, clipped[:, :, 1].copy()):
             pipeline.process_frame(frame, cam, NODES)
-        # And hard frames, decoded as a worker decodes them (two of these 50 took paths
-        # the frames above do not: a dip train's refit, a halo's row span).
+        # And hard frames, decoded as a worker decodes them (one of these 50 takes a path
+        # the frames above do not: a dip train's refit).
         for spec, rng in frame_specs("hard", 777001, 50):
             done = render_spec(spec, rng)
             camera, lights = frame_inputs(frame_record(spec, done, "frame" + done.extension))
