@@ -30,6 +30,23 @@ class ImageError(ValueError):
     """The file is missing, unreadable or not an acceptable image."""
 
 
+# The formats a frame is kept and served as: (media type, file extension) by magic number.
+# Whatever else a decoder accepts is refused for keeping, so that a stored frame is
+# always served as the image it is, never as what a client's filename says.
+STORED_IMAGE_TYPES = (
+    (b"\x89PNG\r\n\x1a\n", "image/png", "png"),
+    (b"\xff\xd8\xff", "image/jpeg", "jpg"),
+)
+
+
+def sniff_image_type(head: bytes) -> tuple[str, str] | None:
+    """``(media type, extension)`` of a PNG or JPEG from its first bytes, else None."""
+    for magic, media_type, extension in STORED_IMAGE_TYPES:
+        if head.startswith(magic):
+            return media_type, extension
+    return None
+
+
 def _check_complete(data: bytes, fmt: str, name: str) -> None:
     if fmt == "JPEG" and b"\xff\xd9" not in data[-4096:]:
         raise ImageError(f"{name}: truncated JPEG (no end-of-image marker)")

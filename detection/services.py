@@ -17,7 +17,7 @@ from configs.services import current_lights
 from detection.annotate import annotate, encode_png
 from detection.camera import Camera
 from detection.choices import CaptureSource, CaptureState
-from detection.imageio import ImageError, decode_image
+from detection.imageio import ImageError, decode_image, sniff_image_type
 from detection.lights import NodeLight
 from detection.models import Capture, Robot
 from detection.pipeline import process_frame
@@ -51,8 +51,16 @@ def robot_client(robot: Robot) -> RobotClient:
 
 
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):
-    """Keep an uploaded frame as a pending capture; refuse what is not a decodable image."""
-    decode_image(data, filename, gray=True)  # raises ImageError with a message naming the file
+    """Keep an uploaded frame as a pending capture; refuse what is not a decodable PNG or JPEG.
+
+    The client's filename and media type are never trusted: the file is stored under a
+    name of ours with the extension of the format its bytes are, and served as that.
+    """
+    shown = _shown_name(filename)
+    decode_image(data, shown, gray=True)  # raises ImageError with a message naming the file
+    kind = sniff_image_type(data)
+    if kind is None:
+        raise ImageError(f"{shown}: only PNG and JPEG frames are kept")
     capture = Capture(
         testbed=testbed,
         source=CaptureSource.UPLOAD,
@@ -60,10 +68,20 @@ def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str,
         detector=detector,
         camera={k: v for k, v in camera.items() if k in CAMERA_FIELDS and v is not None},
     )
-    capture.frame.save(filename or "frame.png", ContentFile(data), save=False)
-    capture.save()
+    capture.frame.save(f"upload.{kind[1]}", ContentFile(data), save=False)
+    try:
+        capture.save()
+    except BaseException:
+        capture.frame.delete(save=False)  # a failed upload leaves no file behind
+        raise
     _enqueue(capture)
     return capture
+
+
+def _shown_name(filename: str | None) -> str:
+    """The client's filename as it may appear in a message: printable, short."""
+    name = "".join(ch for ch in (filename or "") if ch.isprintable())[:80]
+    return name or "frame"
 
 
 def create_robot_capture(*, testbed: Testbed, user, detector: str = "") -> Capture:
@@ -126,8 +144,10 @@ def _frame_of(capture: Capture):
         fetched = robot_client(robot).fetch_frame()
         image = fetched.image()
         capture.camera = {**fetched.camera(robot.height_m).to_dict(), "height_m": robot.height_m}
-        extension = "jpg" if "jpeg" in fetched.content_type else "png"
-        capture.frame.save(f"capture-{capture.pk}.{extension}", ContentFile(fetched.data), save=False)
+        kind = sniff_image_type(fetched.data)
+        if kind is None:
+            raise RobotError("the robot's frame is neither a PNG nor a JPEG")
+        capture.frame.save(f"capture-{capture.pk}.{kind[1]}", ContentFile(fetched.data), save=False)
         Robot.objects.filter(pk=robot.pk).update(last_fetch_at=timezone.now(), last_error="")
         return image
     with capture.frame.open("rb") as handle:

@@ -1,5 +1,5 @@
 from django.core.exceptions import ValidationError
-from django.http import FileResponse, Http404
+from django.http import Http404
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import extend_schema
 from rest_framework import generics, status
@@ -17,6 +17,7 @@ from detection.api.serializers import (
     PeriodicSerializer,
     RobotSerializer,
 )
+from detection.files import stored_image_response
 from detection.imageio import ImageError
 from detection.models import Capture, Robot
 from detection.robot_client import RobotError
@@ -111,13 +112,16 @@ class CaptureDetailView(_TestbedScoped, generics.RetrieveAPIView):
 class CaptureImageView(_TestbedScoped, APIView):
     """The frame or the annotated frame of a capture, for members of its testbed only."""
 
-    @extend_schema(operation_id="v1_testbeds_captures_image", responses={(200, "image/png"): bytes})
+    @extend_schema(
+        operation_id="v1_testbeds_captures_image",
+        responses={(200, "image/png"): bytes, (200, "image/jpeg"): bytes},
+    )
     def get(self, request, slug, pk, kind):
         capture = get_object_or_404(Capture.objects.filter(testbed=self.get_testbed()), pk=pk)
         stored = getattr(capture, kind)
         if not stored:
             raise Http404("No such image for this capture.")
-        return FileResponse(stored.open("rb"))
+        return stored_image_response(stored, f"capture-{capture.pk}-{kind}")
 
 
 class RobotView(_TestbedScoped, APIView):
