@@ -6,6 +6,7 @@ from django.db import models
 from django.db.models import Q
 
 from detection.choices import CaptureSource, CaptureState
+from vlp_site.validators import validate_finite
 
 
 class Robot(models.Model):
@@ -20,13 +21,15 @@ class Robot(models.Model):
     testbed = models.OneToOneField("nodes.Testbed", on_delete=models.CASCADE, related_name="robot")
     base_url = models.URLField("robot address", help_text="e.g. http://192.168.1.50:8081")
     height_m = models.FloatField(
-        "ceiling height above the lens (m)", default=1.5, validators=[MinValueValidator(0.1), MaxValueValidator(20)]
+        "ceiling height above the lens (m)",
+        default=1.5,
+        validators=[validate_finite, MinValueValidator(0.1), MaxValueValidator(20)],
     )
     fetch_period_s = models.FloatField(
         "periodic fetch period (s)",
         null=True,
         blank=True,
-        validators=[MinValueValidator(0.5)],
+        validators=[validate_finite, MinValueValidator(0.5), MaxValueValidator(86_400)],
         help_text="Empty: no periodic fetching.",
     )
     fetch_generation = models.PositiveIntegerField(default=0, editable=False)
@@ -36,9 +39,10 @@ class Robot(models.Model):
     class Meta:
         ordering = ["testbed", "pk"]
         constraints = [
-            models.CheckConstraint(condition=Q(height_m__gt=0), name="robot_height_positive"),
+            # The upper bound refuses NaN in PostgreSQL, where NaN compares above every number.
+            models.CheckConstraint(condition=Q(height_m__gt=0, height_m__lte=20), name="robot_height_in_range"),
             models.CheckConstraint(
-                condition=Q(fetch_period_s__isnull=True) | Q(fetch_period_s__gte=0.5),
+                condition=Q(fetch_period_s__isnull=True) | Q(fetch_period_s__gte=0.5, fetch_period_s__lte=86_400),
                 name="robot_period_at_least_half_a_second",
             ),
         ]

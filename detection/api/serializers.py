@@ -4,6 +4,7 @@ from rest_framework import serializers
 from detection.detectors import available as available_detectors
 from detection.models import Capture, Robot
 from detection.robot_client import DIRECTIONS
+from vlp_site.validators import FiniteFloatField
 
 MAX_FRAME_BYTES = 64 * 1024 * 1024
 
@@ -54,12 +55,12 @@ class CaptureRequestSerializer(serializers.Serializer):
     source = serializers.ChoiceField(choices=["upload", "robot"], default="upload")
     frame = serializers.FileField(required=False)
     detector = serializers.CharField(required=False, allow_blank=True, default="")
-    focal_px = serializers.FloatField(required=False, min_value=1)
-    cx = serializers.FloatField(required=False)
-    cy = serializers.FloatField(required=False)
-    row_time_us = serializers.FloatField(required=False, min_value=0.01)
-    height_m = serializers.FloatField(required=False, min_value=0.01)
-    exposure_us = serializers.FloatField(required=False, min_value=0)
+    focal_px = FiniteFloatField(required=False, min_value=1)
+    cx = FiniteFloatField(required=False)
+    cy = FiniteFloatField(required=False)
+    row_time_us = FiniteFloatField(required=False, min_value=0.01)
+    height_m = FiniteFloatField(required=False, min_value=0.01)
+    exposure_us = FiniteFloatField(required=False, min_value=0)
 
     def validate_detector(self, value):
         if value and value not in available_detectors():
@@ -87,17 +88,17 @@ class RobotSerializer(serializers.ModelSerializer):
 
 
 class PeriodicSerializer(serializers.Serializer):
-    period_s = serializers.FloatField(min_value=0.5, max_value=86_400)
+    period_s = FiniteFloatField(min_value=0.5, max_value=86_400)
 
 
 class DriveSerializer(serializers.Serializer):
     direction = serializers.ChoiceField(choices=DIRECTIONS)
-    speed = serializers.FloatField(min_value=0, max_value=1, default=0.5)
+    speed = FiniteFloatField(min_value=0, max_value=1, default=0.5)
     duration_ms = serializers.IntegerField(min_value=0, max_value=60_000, default=500)
 
 
 class CameraSettingsSerializer(serializers.Serializer):
-    exposure_us = serializers.FloatField(required=False, min_value=1, max_value=1_000_000)
-    gain = serializers.FloatField(required=False, min_value=0, max_value=64)
+    exposure_us = FiniteFloatField(required=False, min_value=1, max_value=1_000_000)
+    gain = FiniteFloatField(required=False, min_value=0, max_value=64)
     width = serializers.IntegerField(required=False, min_value=16, max_value=10_000)
     height = serializers.IntegerField(required=False, min_value=16, max_value=10_000)

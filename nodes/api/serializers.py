@@ -6,7 +6,7 @@ from rest_framework import serializers
 from nodes.access import visible_testbed_with_role, visible_testbeds, visible_testbeds_with_role
 from nodes.choices import Role
 from nodes.eui import normalize_eui
-from nodes.models import Membership, Node, Testbed
+from nodes.models import APPLICATION_ID_IN_USE, Membership, Node, Testbed
 
 
 class EUISerializerField(serializers.CharField):
@@ -75,6 +75,17 @@ class TestbedSerializer(serializers.ModelSerializer):
             "node_count",
         ]
         read_only_fields = ["created_at"]
+
+    def validate_application_id(self, value):
+        # The application decides whose traffic, lights and reports a testbed holds:
+        # staff, who provision the network server, set it; a manager cannot repoint it.
+        request = self.context.get("request")
+        current = self.instance.application_id if self.instance else ""
+        if value != current and not (request and request.user.is_staff):
+            raise serializers.ValidationError("Only staff set a testbed's network-server application.")
+        if value and Testbed.application_id_in_use(value, exclude_pk=self.instance.pk if self.instance else None):
+            raise serializers.ValidationError(APPLICATION_ID_IN_USE)
+        return value
 
 
 class MemberSerializer(serializers.ModelSerializer):

@@ -27,6 +27,8 @@ from django.conf import settings
 from django.core.exceptions import ImproperlyConfigured
 from paho.mqtt.enums import CallbackAPIVersion
 
+from vlp_site.mqtt import topics
+
 logger = logging.getLogger("vlp.mqtt")
 
 CONNECTED = "connected"
@@ -182,7 +184,12 @@ class BrokerConnection:
     # --- subscribing
 
     def subscribe(self, topic_filter: str, callback: MessageCallback, *, qos: int = 1) -> int:
-        """Deliver messages matching ``topic_filter`` to ``callback``; returns a handle for ``unsubscribe``."""
+        """Deliver messages matching ``topic_filter`` to ``callback``; returns a handle for ``unsubscribe``.
+
+        An invalid filter raises ``topics.TopicError`` here, before it is kept: kept, it
+        would be sent again on every reconnect, where paho raises in its network thread.
+        """
+        topics.check_subscription(topic_filter)
         with self._lock:
             handle = next(self._handles)
             first = all(existing != topic_filter for existing, _, _ in self._subscriptions.values())

@@ -21,6 +21,18 @@ def check_filter(topic_filter: str) -> str:
     return topic_filter
 
 
+def check_subscription(topic_filter: str) -> str:
+    """A filter the platform's own clients may subscribe to: a valid filter, optionally
+    as a shared subscription ``$share/{group}/{filter}`` (MQTT 5 §4.8.2)."""
+    plain = topic_filter
+    if isinstance(topic_filter, str) and topic_filter.startswith("$share/"):
+        group, _, plain = topic_filter[len("$share/") :].partition("/")
+        if not group or "+" in group or "#" in group or not plain:
+            raise TopicError("a shared subscription is $share/{group}/{filter}, the group without wildcards")
+    check_filter(plain)
+    return topic_filter
+
+
 def check_topic(topic: str) -> str:
     """A valid topic to publish to: no wildcards."""
     _check_common(topic, "topic")

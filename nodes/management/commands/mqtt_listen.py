@@ -27,6 +27,7 @@ from django.db import connection, transaction
 from nodes import uplinks
 from nodes.models import Testbed
 from nodes.network_servers import NetworkServerError, get_network_server
+from nodes.network_servers.ids import application_id_problem
 from vlp_site.mqtt import connection as mqtt_connection
 from vlp_site.mqtt import status
 from vlp_site.trace.choices import Level
@@ -201,6 +202,10 @@ class Command(BaseCommand):
                 application_id = self.network_server.application_id(testbed)
             except NetworkServerError:
                 continue
+            problem = application_id_problem(application_id, self.network_server.name)
+            if problem:  # a row saved before ids were validated: never a filter of ours
+                logger.warning("testbed %s: application id %r skipped: %s", testbed.slug, application_id, problem)
+                continue
             for topic_filter in self.network_server.event_filters(application_id):
                 filters.add(f"$share/{share}/{topic_filter}" if share else topic_filter)
         return filters
@@ -218,7 +223,10 @@ class Command(BaseCommand):
         for topic_filter in sorted(set(self.handles) - wanted):
             self.connection.unsubscribe(self.handles.pop(topic_filter))
         for topic_filter in sorted(wanted - set(self.handles)):
-            self.handles[topic_filter] = self.connection.subscribe(topic_filter, self.on_message, qos=1)
+            try:
+                self.handles[topic_filter] = self.connection.subscribe(topic_filter, self.on_message, qos=1)
+            except ValueError as exc:  # one bad filter must not stop the others, or the listener
+                logger.error("could not subscribe to %r: %s", topic_filter, exc)
 
     def broker_state_changed(self, state, since, detail):
         previous = self.broker_state[0]
