@@ -257,7 +257,8 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
     """The node's fPort 2 report: the oldest configuration on its way to it is applied or failed.
 
     Reports come in the order the downlinks went out; an applied report is matched to
-    the pending row whose light it shows, when there is one.
+    the pending row whose light it shows, when there is one. A report without the
+    network server's uplink id is only ever matched that way.
     """
     if event_id and NodeConfiguration.objects.filter(report_event_id=event_id).exists():
         return "duplicate"
@@ -280,6 +281,18 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
     row = pending[0]
     if report.result == codec.ReportResult.APPLIED:
         row = next((candidate for candidate in pending if _matches(candidate, report)), row)
+    if not event_id and not (report.result == codec.ReportResult.APPLIED and _matches(row, report)):
+        # A report the network server gave no id cannot be told from a replayed or forged
+        # one: it may only confirm the downlink whose light it shows, never fail a row.
+        emit(
+            testbed,
+            "delivery.unmatched_report",
+            f"{node.name} ({node.dev_eui}) reported {_reported(report)} ({report.result.label}) without an "
+            "uplink id, matching no configuration on its way to it; nothing was changed.",
+            level=Level.WARNING,
+            data={"dev_eui": node.dev_eui, "result": report.result.label},
+        )
+        return "unmatched"
     now = timezone.now()
     if report.result == codec.ReportResult.APPLIED and _matches(row, report):
         changes = {

@@ -15,16 +15,20 @@ django_asgi_app = SyncChainASGIHandler()
 from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
 from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E402
+from django.urls import re_path  # noqa: E402
 
-from vlp_site.mqtt.routing import websocket_urlpatterns as mqtt_console_urlpatterns  # noqa: E402
-from vlp_site.trace.routing import websocket_urlpatterns  # noqa: E402
+from nodes.sockets.routing import websocket_urlpatterns  # noqa: E402
+from vlp_site.sockets import NotFoundConsumer  # noqa: E402
 from vlp_site.ws_auth import TokenAuthMiddleware  # noqa: E402
+
+# Any other path is closed with 4404 rather than raising in the router.
+websocket_routes = [*websocket_urlpatterns, re_path(r"", NotFoundConsumer.as_asgi())]
 
 application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
         "websocket": AllowedHostsOriginValidator(
-            AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_urlpatterns + mqtt_console_urlpatterns)))
+            AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_routes)))
         ),
     }
 )

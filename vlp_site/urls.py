@@ -3,8 +3,8 @@ from django.contrib.auth import views as auth_views
 from django.urls import include, path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
+from nodes.views import home
 from vlp_site.api import ObtainTokenView
-from vlp_site.views import home
 
 api_v1 = [
     path("auth/token/", ObtainTokenView.as_view(), name="auth-token"),

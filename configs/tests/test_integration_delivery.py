@@ -226,26 +226,20 @@ def test_the_mqtt_console_subscribes_and_publishes_through_the_platform_below_it
         assert ready["type"] == "ready" and ready["prefix"] == "application/it-fast/"
         console.send(json.dumps({"type": "subscribe", "filter": "#"}))
         assert "only topics below" in json.loads(console.recv(5))["message"]
-        console.send(json.dumps({"type": "subscribe", "filter": "application/it-fast/console/#"}))
-        assert json.loads(console.recv(5)) == {"type": "subscribed", "filter": "application/it-fast/console/#"}
-        console.send(
-            json.dumps(
-                {
-                    "type": "publish",
-                    "topic": "application/it-fast/console/hello",
-                    "payload": "hi",
-                    "qos": 1,
-                    "retain": False,
-                }
-            )
-        )
+        commands = "application/it-fast/device/+/command/down"
+        console.send(json.dumps({"type": "subscribe", "filter": commands}))
+        assert json.loads(console.recv(5)) == {"type": "subscribed", "filter": commands}
+        command = "application/it-fast/device/00000000000000ff/command/down"
+        forged = {"type": "publish", "topic": "application/it-fast/device/00000000000000ff/event/up", "payload": "x"}
+        console.send(json.dumps(forged))
+        assert "command topics" in json.loads(console.recv(5))["message"]
+        console.send(json.dumps({"type": "publish", "topic": command, "payload": "x", "retain": True}))
+        assert "retained" in json.loads(console.recv(5))["message"]
+        console.send(json.dumps({"type": "publish", "topic": command, "payload": "hi", "qos": 1, "retain": False}))
         answers = [json.loads(console.recv(5)) for _ in range(2)]
         by_type = {answer["type"]: answer for answer in answers}
         assert by_type["published"]["qos"] == 1
-        assert (by_type["message"]["topic"], by_type["message"]["payload"]) == (
-            "application/it-fast/console/hello",
-            "hi",
-        )
+        assert (by_type["message"]["topic"], by_type["message"]["payload"]) == (command, "hi")
     status, trace = platform.api("GET", "/api/v1/trace/?testbed=it-fast&kind=mqtt_console.")
     assert {e["kind"] for e in trace["results"]} == {"mqtt_console.subscribed", "mqtt_console.published"}
     assert all(e["actor"] == "operator" for e in trace["results"])

@@ -134,6 +134,11 @@ class NetworkServer(abc.ABC):
         """The topic prefix of the application, for the MQTT test console."""
 
     @abc.abstractmethod
+    def is_command_topic(self, topic: str) -> bool:
+        """Whether ``topic`` is one the network server takes commands on (queue a downlink…),
+        as opposed to the events it publishes: the only topics the console may publish to."""
+
+    @abc.abstractmethod
     def parse_event(self, topic: str, payload: bytes) -> Event | None:
         """The event a message carries; None for topics that are not events we read.
 

@@ -67,6 +67,14 @@ class ChirpStackFormats(NetworkServer):
     def console_prefix(self, application_id):
         return f"application/{application_id}/"
 
+    def is_command_topic(self, topic):
+        # application/{application_id}/device/{dev_eui}/command/down: ChirpStack v4's only command
+        levels = topic.split("/")
+        return len(levels) == 6 and levels[0] == "application" and levels[2] == "device" and levels[4:] == [
+            "command",
+            "down",
+        ]
+
     def parse_event(self, topic, payload):
         match = _EVENT_TOPIC.match(topic)
         if match is None:

@@ -108,6 +108,17 @@ class TheThingsStack(NetworkServer):
     def console_prefix(self, application_id):
         return f"v3/{application_id}/"
 
+    def is_command_topic(self, topic):
+        # v3/{application_id}/devices/{device_id}/down/{push|replace}
+        levels = topic.split("/")
+        return (
+            len(levels) == 6
+            and levels[0] == "v3"
+            and levels[2] == "devices"
+            and levels[4] == "down"
+            and levels[5] in ("push", "replace")
+        )
+
     def parse_event(self, topic, payload):
         match = _EVENT_TOPIC.match(topic)
         if match is None:

@@ -20,19 +20,18 @@ import asyncio
 import base64
 import binascii
 import datetime as dt
+import uuid
 
 from channels.db import database_sync_to_async
-from channels.generic.websocket import AsyncJsonWebsocketConsumer
 from django.conf import settings
 
-from nodes.access import has_role, visible_testbeds
 from nodes.choices import Role
 from nodes.network_servers import NetworkServerError, get_network_server
+from nodes.sockets.access import CLOSE_NOT_ALLOWED, TestbedSocket
 from vlp_site.mqtt import topics
 from vlp_site.mqtt.connection import BrokerUnavailable, get_connection
 from vlp_site.trace.services import emit
 
-CLOSE_NOT_ALLOWED = 4403
 MAX_PAYLOAD_BYTES = 64 * 1024
 MAX_SUBSCRIPTIONS = 20
 QUEUE_SIZE = 1000
@@ -53,23 +52,31 @@ def console_prefix(testbed) -> str:
     return prefix if prefix.endswith("/") else prefix + "/"
 
 
-class MqttConsoleConsumer(AsyncJsonWebsocketConsumer):
-    testbed = None
+def example_command_topic(testbed) -> str:
+    """A command topic of the testbed's application, to show in the console's messages."""
+    ns = get_network_server()
+    return ns.downlink(ns.application_id(testbed), "{dev_eui}", uuid.UUID(int=0), 1, b"")[0]
+
+
+class MqttConsoleConsumer(TestbedSocket):
+    """Operators only; the role is checked again before every action, and the socket closes
+    when the user's membership changes so that it is lost (``TestbedSocket``)."""
+
+    required_role = Role.OPERATOR
     connection = None
     pump = None
+    closing = False
 
     async def connect(self):
-        self.testbed, self.user = await self._operator_testbed()
-        if self.testbed is None:
-            await self.close(code=CLOSE_NOT_ALLOWED)
-            return
         self.handles: dict[str, int] = {}
         self.queue: asyncio.Queue = asyncio.Queue(maxsize=QUEUE_SIZE)
         self.dropped = 0
         self.loop = asyncio.get_running_loop()
-        await self.accept()
+        if not await self.accept_if_allowed():
+            return
         try:
             self.prefix = await database_sync_to_async(console_prefix)(self.testbed)
+            self.example_command = await database_sync_to_async(example_command_topic)(self.testbed)
         except NetworkServerError as exc:
             await self.send_json({"type": "error", "message": str(exc)})
             await self.close(code=CLOSE_NOT_ALLOWED)
@@ -92,9 +99,15 @@ class MqttConsoleConsumer(AsyncJsonWebsocketConsumer):
             self.handles = {}
         if self.pump is not None:
             self.pump.cancel()
+        await super().disconnect(code)
+
+    async def close(self, code=None, reason=None):
+        # Nothing more reaches a socket that is closing, not even what was queued.
+        self.closing = True
+        await super().close(code=code, reason=reason)
 
     async def receive_json(self, content, **kwargs):
-        if self.connection is None:
+        if self.connection is None or self.closing or not await self.still_allowed():
             return
         kind = content.get("type") if isinstance(content, dict) else None
         try:
@@ -142,11 +155,18 @@ class MqttConsoleConsumer(AsyncJsonWebsocketConsumer):
 
     async def _publish(self, content):
         topic = topics.check_within(topics.check_topic(content.get("topic")), self.prefix)
+        # Events are the network server's word about the nodes; published by a person they
+        # would forge the platform's state. Only commands (a downlink to queue) may be sent.
+        if not get_network_server().is_command_topic(topic):
+            raise topics.TopicError(
+                f"only the network server's command topics may be published to (for example {self.example_command})"
+            )
         qos, retain = content.get("qos", 0), content.get("retain", False)
         if qos not in (0, 1, 2) or isinstance(qos, bool):
             raise topics.TopicError("qos must be 0, 1 or 2")
-        if not isinstance(retain, bool):
-            raise topics.TopicError("retain must be true or false")
+        if retain is not False:
+            # A retained command would be queued again by every network server that reconnects.
+            raise topics.TopicError("retained messages cannot be published from the console")
         payload = content.get("payload", "")
         if not isinstance(payload, str):
             raise topics.TopicError("payload must be a string (text, or base64 with encoding 'base64')")
@@ -186,6 +206,8 @@ class MqttConsoleConsumer(AsyncJsonWebsocketConsumer):
     async def _pump(self):
         while True:
             message = await self.queue.get()
+            if self.closing:
+                return
             if self.dropped:
                 await self.send_json({"type": "dropped", "count": self.dropped})
                 self.dropped = 0
@@ -206,15 +228,6 @@ class MqttConsoleConsumer(AsyncJsonWebsocketConsumer):
             )
 
     # --- helpers
-
-    @database_sync_to_async
-    def _operator_testbed(self):
-        user = self.scope.get("user")
-        slug = self.scope["url_route"]["kwargs"]["slug"]
-        testbed = visible_testbeds(user).filter(slug=slug).first()
-        if testbed is None or not has_role(user, testbed, Role.OPERATOR):
-            return None, None
-        return testbed, user
 
     @database_sync_to_async
     def _trace(self, kind, message, data):

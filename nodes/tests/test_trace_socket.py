@@ -114,3 +114,60 @@ async def test_events_emitted_together_arrive_one_frame_each_in_order():
     second = await communicator.receive_json_from(timeout=2)
     assert (first["type"], first["event"]["kind"], second["event"]["kind"]) == ("event", "x.first", "x.second")
     await communicator.disconnect()
+
+
+# --- rights are re-checked while the socket is open
+
+
+async def _connected(path, token, backlog=3):
+    communicator = connect(path, token)
+    connected, _ = await communicator.connect()
+    assert connected
+    for _ in range(backlog):
+        await communicator.receive_json_from()
+    return communicator
+
+
+async def _closed_with(communicator, code, timeout=2):
+    output = await communicator.receive_output(timeout=timeout)
+    return output == {"type": "websocket.close", "code": code}
+
+
+def _deactivate(member):
+    member.is_active = False
+    member.save()
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda member: Membership.objects.filter(user=member).delete(),
+        lambda member: _deactivate(member),
+        lambda member: get_user_model().objects.get(pk=member.pk).delete(),
+    ],
+    ids=["membership removed", "user deactivated", "user deleted"],
+)
+async def test_a_member_who_loses_the_testbed_is_disconnected(change):
+    testbed, member_token, _ = await setup_world()
+    communicator = await _connected("/ws/testbeds/lab-a/trace/", member_token)
+    member = await sync_to_async(lambda: Token.objects.get(key=member_token).user)()
+    await sync_to_async(change)(member)
+    assert await _closed_with(communicator, 4403)
+    await sync_to_async(emit)(testbed, "after", "not for a former member")
+
+
+async def test_a_change_that_keeps_the_right_keeps_the_socket():
+    testbed, member_token, _ = await setup_world()
+    communicator = await _connected("/ws/testbeds/lab-a/trace/", member_token)
+    await sync_to_async(lambda: Membership.objects.filter(user__username="member").update(role="operator"))()
+    await sync_to_async(lambda: Membership.objects.get(user__username="member").save())()
+    await sync_to_async(emit)(testbed, "still", "here")
+    assert (await communicator.receive_json_from(timeout=2))["event"]["message"] == "here"
+    await communicator.disconnect()
+
+
+async def test_an_unknown_websocket_path_is_closed_as_not_found():
+    _, member_token, _ = await setup_world()
+    communicator = connect("/ws/nowhere/", member_token)
+    connected, code = await communicator.connect()
+    assert (connected, code) == (False, 4404)
