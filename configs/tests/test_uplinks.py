@@ -121,6 +121,24 @@ def test_reports_are_matched_to_the_pending_row_whose_light_they_show(testbed, u
     assert (row_a.state, row_b.state) == (State.PUBLISHED, State.APPLIED)
 
 
+@pytest.mark.parametrize(
+    ("result", "duty"), [(codec.ReportResult.APPLIED, 20), (codec.ReportResult.OUT_OF_RANGE, None)]
+)
+def test_a_report_without_an_uplink_id_never_fails_the_next_pending_row(configuration, result, duty):
+    row = published(configuration)
+    assert report(row, result, duty=duty, dedup="").status == "unmatched"
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED
+    assert TraceEvent.objects.get(kind="delivery.unmatched_report").level == "warning"
+
+
+def test_a_report_without_an_uplink_id_still_confirms_the_row_whose_light_it_shows(configuration):
+    row = published(configuration)
+    assert report(row, dedup="").status == "handled"
+    row.refresh_from_db()
+    assert row.state == State.APPLIED
+
+
 def test_a_report_with_nothing_pending_is_a_warning(configuration):
     row = configuration.node_configurations.select_related("node").get(position=0)
     assert report(row).status == "unexpected"
