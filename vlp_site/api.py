@@ -8,6 +8,8 @@ from rest_framework.exceptions import ValidationError
 from rest_framework.throttling import ScopedRateThrottle
 from rest_framework.views import exception_handler as drf_exception_handler
 
+from vlp_site.client_address import client_address
+
 
 def exception_handler(exc, context):
     """DRF's handler, plus Django's ``ValidationError`` as field-level 400s.
@@ -21,8 +23,16 @@ def exception_handler(exc, context):
     return drf_exception_handler(exc, context)
 
 
-class ObtainTokenView(ObtainAuthToken):
-    """Exchange a username and password for an API token (throttled per client address)."""
+class ClientAddressThrottle(ScopedRateThrottle):
+    """DRF's scoped throttle, keyed by the client address as ``TRUSTED_PROXIES`` allows reading it."""
 
-    throttle_classes = [ScopedRateThrottle]
+    def get_ident(self, request):
+        return client_address(request.META)
+
+
+class ObtainTokenView(ObtainAuthToken):
+    """Exchange a username and password for an API token (throttled per client address; failed
+    sign-ins are limited per account and client by ``vlp_site.login_throttle``)."""
+
+    throttle_classes = [ClientAddressThrottle]
     throttle_scope = "auth"

@@ -8,6 +8,7 @@ counterpart.
 
 from __future__ import annotations
 
+import ipaddress
 import secrets
 from pathlib import Path
 
@@ -216,6 +217,23 @@ DELIVERY_SWEEP_GRACE_S = env_float("DELIVERY_SWEEP_GRACE_S", 30.0, minimum=1.0)
 PACING_GUARD_MS = env_float("PACING_GUARD_MS", 50.0, minimum=0.0)
 LISTENER_TICK_S = env_float("LISTENER_TICK_S", 1.0, minimum=0.05)
 
+# --- Sign-in limits (vlp_site.login_throttle): failed password sign-ins counted over a window.
+AUTHENTICATION_BACKENDS = ["vlp_site.login_throttle.ThrottledModelBackend"]
+LOGIN_FAILURE_WINDOW_S = env_float("LOGIN_FAILURE_WINDOW_S", 900.0, minimum=1.0)
+LOGIN_FAILURES_PER_ACCOUNT = env_int("LOGIN_FAILURES_PER_ACCOUNT", 10, minimum=1)
+LOGIN_FAILURES_PER_CLIENT = env_int("LOGIN_FAILURES_PER_CLIENT", 30, minimum=1)
+# Addresses or networks of the reverse proxies in front of the web process. Only a request
+# from one of them has its X-Forwarded-For (client address) and X-Forwarded-Proto read.
+TRUSTED_PROXIES = env_list("TRUSTED_PROXIES", [])
+for _proxy in TRUSTED_PROXIES:
+    try:
+        ipaddress.ip_network(_proxy, strict=False)
+    except ValueError:
+        raise ImproperlyConfigured(f"TRUSTED_PROXIES: {_proxy!r} is not an IP address or network") from None
+if TRUSTED_PROXIES:
+    # The proxy terminates TLS and says so; from anyone else the header means nothing.
+    SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
+
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.UserAttributeSimilarityValidator"},
     {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
@@ -259,6 +277,9 @@ REST_FRAMEWORK = {
     ],
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
     "DEFAULT_THROTTLE_RATES": {"auth": env_str("AUTH_THROTTLE_RATE", "20/min")},
+    # Throttles see the connection's address, never a client's X-Forwarded-For
+    # (vlp_site.client_address reads it from TRUSTED_PROXIES only).
+    "NUM_PROXIES": 0,
     "EXCEPTION_HANDLER": "vlp_site.api.exception_handler",
     "TEST_REQUEST_DEFAULT_FORMAT": "json",
 }

@@ -46,7 +46,9 @@ class Command(BaseCommand):
             processes["network-server"] = self.simulator_command(python, env["MQTT_URL"], airtime_scale)
         processes.update(
             {
-                "web": f"{python} -m uvicorn vlp_site.asgi:application --host {host} --port {port} --lifespan off",
+                # Forwarding headers are read by Django from TRUSTED_PROXIES only (vlp_site.client_address).
+                "web": f"{python} -m uvicorn vlp_site.asgi:application --host {host} --port {port} "
+                "--lifespan off --no-proxy-headers",
                 "worker": f"{python} -m celery -A vlp_site worker --pool=threads --concurrency={concurrency} "
                 "--loglevel=INFO --without-gossip --without-mingle",
                 "listener": f"{python} manage.py mqtt_listen",
