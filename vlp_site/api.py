@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from django.core.exceptions import ValidationError as DjangoValidationError
 from rest_framework.authtoken.views import ObtainAuthToken
-from rest_framework.exceptions import ValidationError
+from rest_framework.decorators import api_view, authentication_classes, permission_classes, schema
+from rest_framework.exceptions import NotFound, ValidationError
+from rest_framework.permissions import AllowAny
+from rest_framework.settings import api_settings
 from rest_framework.throttling import ScopedRateThrottle
 from rest_framework.views import exception_handler as drf_exception_handler
 
@@ -35,4 +38,14 @@ class ObtainTokenView(ObtainAuthToken):
     sign-ins are limited per account and client by ``vlp_site.login_throttle``)."""
 
     throttle_classes = [ClientAddressThrottle]
+    parser_classes = api_settings.DEFAULT_PARSER_CLASSES  # DRF's view names its own, ours refuse more
     throttle_scope = "auth"
+
+
+@api_view(["GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "OPTIONS"])
+@permission_classes([AllowAny])
+@authentication_classes([])
+@schema(None)
+def api_not_found(request):
+    """Any path below ``/api/v1/`` that no endpoint has."""
+    raise NotFound("No API endpoint at this path.")

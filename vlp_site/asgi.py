@@ -18,6 +18,7 @@ from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E40
 from django.urls import re_path  # noqa: E402
 
 from nodes.sockets.routing import websocket_urlpatterns  # noqa: E402
+from vlp_site.body_limit import RequestBodyLimit  # noqa: E402
 from vlp_site.sockets import NotFoundConsumer  # noqa: E402
 from vlp_site.ws_auth import TokenAuthMiddleware  # noqa: E402
 
@@ -26,7 +27,7 @@ websocket_routes = [*websocket_urlpatterns, re_path(r"", NotFoundConsumer.as_asg
 
 application = ProtocolTypeRouter(
     {
-        "http": django_asgi_app,
+        "http": RequestBodyLimit(django_asgi_app),
         "websocket": AllowedHostsOriginValidator(
             AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_routes)))
         ),

@@ -217,6 +217,11 @@ DELIVERY_SWEEP_GRACE_S = env_float("DELIVERY_SWEEP_GRACE_S", 30.0, minimum=1.0)
 PACING_GUARD_MS = env_float("PACING_GUARD_MS", 50.0, minimum=0.0)
 LISTENER_TICK_S = env_float("LISTENER_TICK_S", 1.0, minimum=0.05)
 
+# --- Request bodies (vlp_site.body_limit): larger ones are answered 413 before they are read.
+REQUEST_BODY_MAX_BYTES = env_int("REQUEST_BODY_MAX_BYTES", 1024 * 1024, minimum=1024)  # JSON and forms
+REQUEST_UPLOAD_MAX_BYTES = env_int("REQUEST_UPLOAD_MAX_BYTES", 65 * 1024 * 1024, minimum=1024)  # a frame and its fields
+DATA_UPLOAD_MAX_MEMORY_SIZE = REQUEST_BODY_MAX_BYTES  # Django's own check, for forms and request.body
+
 # --- Sign-in limits (vlp_site.login_throttle): failed password sign-ins counted over a window.
 AUTHENTICATION_BACKENDS = ["vlp_site.login_throttle.ThrottledModelBackend"]
 LOGIN_FAILURE_WINDOW_S = env_float("LOGIN_FAILURE_WINDOW_S", 900.0, minimum=1.0)
@@ -276,6 +281,11 @@ REST_FRAMEWORK = {
         "rest_framework.filters.OrderingFilter",
     ],
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
+    "DEFAULT_PARSER_CLASSES": [
+        "vlp_site.parsers.JSONParser",
+        "rest_framework.parsers.FormParser",
+        "rest_framework.parsers.MultiPartParser",
+    ],
     "DEFAULT_THROTTLE_RATES": {"auth": env_str("AUTH_THROTTLE_RATE", "20/min")},
     # Throttles see the connection's address, never a client's X-Forwarded-For
     # (vlp_site.client_address reads it from TRUSTED_PROXIES only).

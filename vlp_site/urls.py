@@ -1,10 +1,10 @@
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
-from django.urls import include, path
+from django.urls import include, path, re_path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
 from nodes.views import home
-from vlp_site.api import ObtainTokenView
+from vlp_site.api import ObtainTokenView, api_not_found
 
 api_v1 = [
     path("auth/token/", ObtainTokenView.as_view(), name="auth-token"),
@@ -13,6 +13,8 @@ api_v1 = [
     path("", include("vlp_site.trace.api.urls")),
     path("", include("vlp_site.mqtt.urls")),
     path("", include("detection.api.urls")),
+    # Anything else below the API answers a JSON 404, as every API error does.
+    re_path(r"^(?:.*/)?$", api_not_found),
 ]
 
 urlpatterns = [

@@ -4,7 +4,7 @@ from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import extend_schema
 from rest_framework import generics, status
 from rest_framework.exceptions import PermissionDenied
-from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
+from rest_framework.parsers import FormParser, MultiPartParser
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
@@ -23,6 +23,7 @@ from detection.models import Capture, Robot
 from detection.robot_client import RobotError
 from nodes.access import has_role, visible_testbeds
 from nodes.choices import Role
+from vlp_site.parsers import JSONParser
 from vlp_site.trace.services import emit
 
 

@@ -4,15 +4,17 @@ from django.core.exceptions import ValidationError
 from django.db.models import Count, OuterRef, Subquery
 from django.http import Http404
 from django.shortcuts import get_object_or_404
+from django_filters.rest_framework import DjangoFilterBackend
 from drf_spectacular.utils import extend_schema
 from rest_framework import viewsets
 from rest_framework.exceptions import APIException, PermissionDenied
+from rest_framework.filters import OrderingFilter
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 from rest_framework.response import Response
 
 from nodes import services
 from nodes.access import has_role, visible_testbeds
-from nodes.api.filters import NodeFilter
+from nodes.api.filters import NodeFilter, NodeSearchFilter
 from nodes.api.permissions import TestbedRolePermission
 from nodes.api.serializers import (
     MemberSerializer,
@@ -152,6 +154,7 @@ class NodeViewSet(viewsets.ModelViewSet):
     permission_classes = [TestbedRolePermission]
     write_role = Role.MANAGER
     filterset_class = NodeFilter
+    filter_backends = [DjangoFilterBackend, NodeSearchFilter, OrderingFilter]
     search_fields = ["name", "dev_eui"]
     ordering_fields = ["name", "dev_eui", "created_at", "last_seen_at"]
     lookup_field = "dev_eui"
