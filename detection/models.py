@@ -6,6 +6,7 @@ from django.db import models
 from django.db.models import Q
 
 from detection.choices import CaptureSource, CaptureState
+from detection.validators import validate_robot_url
 from vlp_site.validators import validate_finite
 
 
@@ -19,7 +20,11 @@ class Robot(models.Model):
     """
 
     testbed = models.OneToOneField("nodes.Testbed", on_delete=models.CASCADE, related_name="robot")
-    base_url = models.URLField("robot address", help_text="e.g. http://192.168.1.50:8081")
+    base_url = models.URLField(
+        "robot address",
+        validators=[validate_robot_url],
+        help_text="e.g. http://192.168.1.50:8081; its origin must be one of ROBOT_ALLOWED_ORIGINS.",
+    )
     height_m = models.FloatField(
         "ceiling height above the lens (m)",
         default=1.5,

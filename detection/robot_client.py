@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import urllib.error
+import urllib.parse
 import urllib.request
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +32,48 @@ MAX_FRAME_BYTES = 64 * 1024 * 1024
 
 class RobotError(RuntimeError):
     """The robot could not be reached or did not answer by the protocol."""
+
+
+def origin_of(url: str) -> str:
+    """``scheme://host:port`` of an http(s) URL, the port always written out."""
+    parts = urllib.parse.urlsplit(url)
+    port = parts.port or (443 if parts.scheme == "https" else 80)
+    host = f"[{parts.hostname}]" if parts.hostname and ":" in parts.hostname else parts.hostname
+    return f"{parts.scheme}://{host}:{port}"
+
+
+def robot_url_problem(url: str, allowed_origins: list[str]) -> str | None:
+    """Why ``url`` may not be a robot's address, or None.
+
+    A robot is reached by the server, so its address decides which host and port the
+    server connects to: only an http(s) origin the deployment allows
+    (``ROBOT_ALLOWED_ORIGINS``), with no credentials, query or fragment.
+    """
+    try:
+        parts = urllib.parse.urlsplit(url)
+        parts.port  # noqa: B018 - raises ValueError for a port that is no number or out of range
+    except ValueError:
+        return "it is not a valid URL"
+    if parts.scheme not in ("http", "https") or not parts.hostname:
+        return "it must be an http:// or https:// URL with a host"
+    if parts.username is not None or parts.password is not None:
+        return "it must not hold a user name or password"
+    if parts.query or parts.fragment or url.endswith(("?", "#")):
+        return "it must not have a query or fragment"
+    allowed = {origin_of(origin) for origin in allowed_origins}
+    if origin_of(url) not in allowed:
+        shown = ", ".join(sorted(allowed)) or "none"
+        return f"{origin_of(url)} is not an allowed robot address (ROBOT_ALLOWED_ORIGINS: {shown})"
+    return None
+
+
+class _NoRedirects(urllib.request.HTTPRedirectHandler):
+    # A redirect would take the server to a host and port nobody allowed.
+    def redirect_request(self, req, fp, code, msg, headers, newurl):
+        raise urllib.error.HTTPError(req.full_url, code, "redirects are not followed", headers, fp)
+
+
+_OPENER = urllib.request.build_opener(_NoRedirects)
 
 
 @dataclass(frozen=True)
@@ -134,22 +176,17 @@ class RobotClient:
         if data is not None:
             req.add_header("Content-Type", "application/json")
         try:
-            with urllib.request.urlopen(req, timeout=self.timeout) as resp:
+            with _OPENER.open(req, timeout=self.timeout) as resp:
                 body = resp.read(limit + 1)
                 if len(body) > limit:
                     raise RobotError(f"{method} {path}: answer larger than {limit} bytes")
                 return body, resp.headers
         except urllib.error.HTTPError as exc:
             raise RobotError(f"{method} {path}: HTTP {exc.code} {self._error_text(exc)}") from None
-        except urllib.error.URLError as exc:
-            reason = exc.reason
-            if isinstance(reason, (socket.timeout, TimeoutError)):
-                raise RobotError(f"{method} {url}: no answer within {self.timeout} s") from None
-            raise RobotError(f"{method} {url}: cannot reach the robot ({reason})") from None
-        except TimeoutError:
-            raise RobotError(f"{method} {url}: no answer within {self.timeout} s") from None
-        except (ConnectionError, OSError) as exc:
-            raise RobotError(f"{method} {url}: connection failed ({exc})") from None
+        except (urllib.error.URLError, OSError):
+            # One message whether the port is closed, filtered or slow: an error must not
+            # tell what listens where.
+            raise RobotError(f"{method} {url}: no answer from the robot within {self.timeout} s") from None
 
     def _json(self, method: str, path: str, payload: Any = None) -> Any:
         body, _ = self._request(method, path, payload)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from django.conf import settings
 from django.core.files.base import ContentFile
 from django.db import transaction
 from django.utils import timezone
@@ -21,7 +22,7 @@ from detection.imageio import ImageError, decode_image, sniff_image_type
 from detection.lights import NodeLight
 from detection.models import Capture, Robot
 from detection.pipeline import process_frame
-from detection.robot_client import RobotClient, RobotError
+from detection.robot_client import RobotClient, RobotError, robot_url_problem
 from nodes.models import Testbed
 from vlp_site.trace.choices import Level
 from vlp_site.trace.services import emit
@@ -47,6 +48,10 @@ def node_lights(testbed: Testbed) -> list[NodeLight]:
 
 
 def robot_client(robot: Robot) -> RobotClient:
+    """A client for the robot, if its address is still an allowed one (the setting may have changed)."""
+    problem = robot_url_problem(robot.base_url, settings.ROBOT_ALLOWED_ORIGINS)
+    if problem:
+        raise RobotError(f"the robot's address is not usable: {problem}")
     return RobotClient(robot.base_url)
 
 

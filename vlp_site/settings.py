@@ -206,6 +206,10 @@ if NETWORK_SERVER == "chirpstack" and not (CHIRPSTACK_API_URL and CHIRPSTACK_API
 if NETWORK_SERVER == "tts" and not (TTS_API_URL and TTS_API_KEY):
     raise ImproperlyConfigured("NETWORK_SERVER=tts needs TTS_API_URL and TTS_API_KEY")
 
+# --- Robots: the server connects to a robot's address, so only these origins
+# (scheme://host:port) may be one; the default is the virtual robot of `make run`.
+ROBOT_ALLOWED_ORIGINS = env_list("ROBOT_ALLOWED_ORIGINS", ["http://127.0.0.1:8081", "http://localhost:8081"])
+
 # --- Delivery of configurations (configs.delivery) and the listener's watchdogs.
 DELIVERY_MAX_ATTEMPTS = env_int("DELIVERY_MAX_ATTEMPTS", 8, minimum=1, maximum=100)
 DELIVERY_RETRY_BACKOFF_S = env_float("DELIVERY_RETRY_BACKOFF_S", 1.0, minimum=0.01)

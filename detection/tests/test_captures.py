@@ -49,8 +49,9 @@ def scene_testbed(testbed, users):
 
 
 @pytest.fixture
-def robot(testbed, scene_testbed):
+def robot(testbed, scene_testbed, settings):
     server, _ = start_robot_server(scene_testbed, seed=3)
+    settings.ROBOT_ALLOWED_ORIGINS = [server.url]
     # A short exposure, so every node's stripes are resolved (500 µs washes out 2 kHz).
     server.robot.update_settings({"exposure_us": 60})
     Robot.objects.create(testbed=testbed, base_url=server.url, height_m=scene_testbed.height_m)
@@ -126,8 +127,9 @@ def test_a_file_that_is_no_image_is_refused_with_a_field_error(client_for, users
 
 
 def test_an_unreachable_robot_fails_the_capture_with_a_reason(
-    client_for, users, testbed, eager_celery, media, django_capture_on_commit_callbacks
+    client_for, users, testbed, eager_celery, media, django_capture_on_commit_callbacks, settings
 ):
+    settings.ROBOT_ALLOWED_ORIGINS = ["http://127.0.0.1:9"]
     Robot.objects.create(testbed=testbed, base_url="http://127.0.0.1:9", height_m=1.2)
     with django_capture_on_commit_callbacks(execute=True):
         post_robot_capture(client_for(users["operator"]))
