@@ -149,15 +149,34 @@ def delete_node(node: Node, *, user) -> None:
     )
 
 
+LAST_MANAGER = "A testbed keeps at least one manager."
+
+
+def _lock_testbed(testbed: Testbed) -> None:
+    # Membership changes of one testbed take turns: the "one manager left" check and the
+    # change it allows are one step, or two managers demoting each other leave none.
+    # (SQLite has no row locks; its write transactions, begun IMMEDIATE, take turns anyway.)
+    Testbed.objects.select_for_update().filter(pk=testbed.pk).first()
+
+
+def _keep_a_manager(membership: Membership) -> None:
+    others = Membership.objects.filter(testbed_id=membership.testbed_id, role=Role.MANAGER).exclude(pk=membership.pk)
+    if not others.exists():
+        raise ValidationError({"role": [LAST_MANAGER]})
+
+
 @transaction.atomic
 def set_membership(*, testbed: Testbed, member, role: str, user) -> Membership:
-    """Add a member to the testbed or change their role."""
+    """Add a member to the testbed or change their role; the testbed keeps a manager."""
     if role not in Role.values:
         raise ValidationError({"role": [f"{role!r} is not one of {', '.join(Role.values)}."]})
+    _lock_testbed(testbed)
     membership, created = Membership.objects.get_or_create(testbed=testbed, user=member, defaults={"role": role})
     if not created:
         if membership.role == role:
             return membership
+        if membership.role == Role.MANAGER:
+            _keep_a_manager(membership)
         membership.role = role
         membership.save(update_fields=["role"])
     verb = "joined" if created else "is now"
@@ -173,6 +192,13 @@ def set_membership(*, testbed: Testbed, member, role: str, user) -> Membership:
 
 @transaction.atomic
 def remove_membership(membership: Membership, *, user) -> None:
+    """Remove a member; the testbed keeps a manager."""
     testbed, username = membership.testbed, membership.user.username
-    membership.delete()
+    _lock_testbed(testbed)
+    current = Membership.objects.filter(pk=membership.pk).first()
+    if current is None:
+        return  # removed meanwhile
+    if current.role == Role.MANAGER:
+        _keep_a_manager(current)
+    current.delete()
     emit(testbed, "member.removed", f"{username} removed from {testbed.name}.", actor=user, data={"user": username})

@@ -69,6 +69,8 @@ class TestbedViewSet(viewsets.ModelViewSet):
     def perform_create(self, serializer):
         testbed = serializer.save()
         services.set_membership(testbed=testbed, member=self.request.user, role=Role.MANAGER, user=self.request.user)
+        # What a listed testbed carries (the list's annotations), so the answer reads like a GET.
+        testbed.my_role, testbed.node_count = Role.MANAGER, 0
 
     def perform_destroy(self, instance):
         if instance.nodes.exists():
@@ -118,30 +120,22 @@ class MemberViewSet(viewsets.ModelViewSet):
         )
 
     @extend_schema(request=MemberUpdateSerializer, responses=MemberSerializer)
-    def update(self, request, *args, **kwargs):
+    def update(self, request, *args, partial=False, **kwargs):
         membership = self.get_object()
-        incoming = MemberUpdateSerializer(data=request.data)
+        incoming = MemberUpdateSerializer(data=request.data, partial=partial)
         incoming.is_valid(raise_exception=True)
-        self._refuse_removing_last_manager(membership, incoming.validated_data["role"])
+        role = incoming.validated_data.get("role", membership.role)
         membership = services.set_membership(
-            testbed=membership.testbed, member=membership.user, role=incoming.validated_data["role"], user=request.user
+            testbed=membership.testbed, member=membership.user, role=role, user=request.user
         )
         return self._response(membership)
 
     @extend_schema(request=MemberUpdateSerializer, responses=MemberSerializer)
     def partial_update(self, request, *args, **kwargs):
-        return self.update(request, *args, **kwargs)
+        return self.update(request, *args, partial=True, **kwargs)
 
     def perform_destroy(self, instance):
-        self._refuse_removing_last_manager(instance, None)
         services.remove_membership(instance, user=self.request.user)
-
-    def _refuse_removing_last_manager(self, membership, new_role):
-        # A testbed with no manager could only be rescued by staff.
-        if membership.role == Role.MANAGER and new_role != Role.MANAGER:
-            managers = Membership.objects.filter(testbed=membership.testbed, role=Role.MANAGER).count()
-            if managers <= 1:
-                raise ValidationError({"role": ["A testbed keeps at least one manager."]})
 
     def _response(self, membership):
         return Response(MemberSerializer(membership, context=self.get_serializer_context()).data)

@@ -211,3 +211,16 @@ def test_the_token_endpoint_is_throttled(client, users, settings):
 def test_an_unknown_node_answers_json_404(manager_client):
     response = manager_client.get("/api/v1/nodes/0000000000000000/")
     assert response.status_code == 404 and response["Content-Type"] == "application/json"
+
+
+def test_creating_a_testbed_answers_with_its_node_count_and_the_creators_role(client_for, users):
+    response = client_for(users["staff"]).post("/api/v1/testbeds/", {"name": "Lab Y", "slug": "lab-y"}, format="json")
+    assert response.status_code == 201
+    assert (response.json()["node_count"], response.json()["my_role"]) == (0, "manager")
+    assert response.json() == client_for(users["staff"]).get("/api/v1/testbeds/lab-y/").json()
+
+
+def test_patching_a_member_without_a_role_changes_nothing_and_is_no_error(manager_client, users):
+    response = manager_client.patch("/api/v1/testbeds/lab-a/members/viewer/", {}, format="json")
+    assert response.status_code == 200 and response.json()["role"] == "viewer"
+    assert manager_client.put("/api/v1/testbeds/lab-a/members/viewer/", {}, format="json").status_code == 400
