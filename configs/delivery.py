@@ -403,6 +403,25 @@ def cancel(configuration: Configuration, *, user) -> Cancelled:
     return Cancelled(cancelled, on_their_way)
 
 
+def fail_unfinished_of_retired(sender, *, node, user, **kwargs) -> int:
+    """``nodes.signals.node_retired``: the node's configurations still on their way fail."""
+    rows = NodeConfiguration.objects.filter(node=node, state__in=PENDING_STATES)
+    failed = list(rows.select_for_update().values_list("pk", flat=True))
+    if not failed:
+        return 0
+    reason = "the node was retired"
+    NodeConfiguration.objects.filter(pk__in=failed).update(state=State.FAILED, failed_at=timezone.now(), reason=reason)
+    emit(
+        node.testbed,
+        "delivery.failed",
+        f"{len(failed)} configuration(s) of {node.name} ({node.dev_eui}) failed: {reason}.",
+        actor=user,
+        level=Level.WARNING,
+        data={"dev_eui": node.dev_eui, "node_configurations": failed, "state": State.FAILED, "reason": reason},
+    )
+    return len(failed)
+
+
 # --- the listener's sweeps
 
 

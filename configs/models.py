@@ -68,7 +68,8 @@ class NodeConfiguration(models.Model):
     """
 
     configuration = models.ForeignKey(Configuration, on_delete=models.CASCADE, related_name="node_configurations")
-    node = models.ForeignKey("nodes.Node", on_delete=models.CASCADE, related_name="configurations")
+    # PROTECT: history goes only with an explicit purge of the node (nodes.services.purge_node).
+    node = models.ForeignKey("nodes.Node", on_delete=models.PROTECT, related_name="configurations")
     position = models.PositiveIntegerField(help_text="Index of the node in the configuration's order.")
     modulation = models.CharField(max_length=3, choices=Modulation.choices)
     frequency_hz = models.PositiveIntegerField(null=True, blank=True)

@@ -82,7 +82,7 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
         .values("pk")[:1]
     )
     ids = (
-        Node.objects.filter(testbed=testbed)
+        Node.objects.filter(testbed=testbed, retired_at__isnull=True)
         .order_by()
         .annotate(newest=Subquery(newest))
         .values_list("newest", flat=True)
@@ -100,7 +100,7 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
 _INTENDED_AT_SQL = """
 SELECT r.modulation, r.frequency_hz, r.duty_cycle_pct, r.amplitude_pct, r.phase_deg, n.name, n.dev_eui
 FROM configs_nodeconfiguration r JOIN nodes_node n ON n.id = r.node_id
-WHERE n.testbed_id = %s AND r.state IN ({states}) AND r.frequency_hz IN ({frequencies})
+WHERE n.testbed_id = %s AND n.retired_at IS NULL AND r.state IN ({states}) AND r.frequency_hz IN ({frequencies})
   AND r.node_id NOT IN ({excluded})
   AND NOT EXISTS (
     SELECT 1 FROM configs_nodeconfiguration newer
@@ -173,6 +173,8 @@ def _check_nodes(testbed: Testbed, nodes: Sequence[Node], errors: _Errors) -> No
     for node in nodes:
         if node.testbed_id != testbed.pk:
             errors.add("nodes", f"{node.name} ({node.dev_eui}) is not a node of testbed {testbed.slug}.")
+        elif node.retired_at is not None:
+            errors.add("nodes", f"{node.name} ({node.dev_eui}) is retired.")
         elif not node.enabled:
             errors.add("nodes", f"{node.name} ({node.dev_eui}) is disabled.")
 

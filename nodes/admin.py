@@ -88,7 +88,7 @@ def network_server_refusals():
 
 @admin.register(Node)
 class NodeAdmin(admin.ModelAdmin):
-    list_display = ["name", "testbed", "dev_eui", "enabled", "last_seen_at", "battery_mv"]
+    list_display = ["name", "testbed", "dev_eui", "enabled", "retired_at", "last_seen_at", "battery_mv"]
     list_filter = ["testbed", "enabled"]
     search_fields = ["name", "dev_eui"]
     list_select_related = ["testbed"]
@@ -136,11 +136,11 @@ class NodeAdmin(admin.ModelAdmin):
             obj.pk = created.pk
 
     def delete_model(self, request, obj):
-        services.delete_node(obj, user=request.user)
+        services.retire_node(obj, user=request.user)
 
     def delete_queryset(self, request, queryset):
         for node in queryset.select_related("testbed"):
-            services.delete_node(node, user=request.user)
+            services.retire_node(node, user=request.user)
 
 
 # Filled by apps that show per-node history without nodes importing them.

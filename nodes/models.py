@@ -110,7 +110,9 @@ class Node(models.Model):
 
     ``last_seen_at``, ``battery_mv`` and ``temperature_c`` are filled from the
     node's alive uplinks; the node's current light is its latest applied
-    ``configs.NodeConfiguration``.
+    ``configs.NodeConfiguration``. Deleting a node retires it (``retired_at``): it
+    leaves the network server and every list, and keeps its history; only a purge
+    erases it.
     """
 
     testbed = models.ForeignKey(Testbed, on_delete=models.PROTECT, related_name="nodes")
@@ -129,6 +131,11 @@ class Node(models.Model):
     last_seen_at = models.DateTimeField(null=True, blank=True)
     battery_mv = models.PositiveIntegerField("battery (mV)", null=True, blank=True)
     temperature_c = models.FloatField("temperature (°C)", null=True, blank=True, validators=[validate_finite])
+    retired_at = models.DateTimeField(
+        null=True,
+        blank=True,
+        help_text="When the node was taken out of service; a retired node keeps its history.",
+    )
 
     class Meta:
         ordering = ["testbed", "name", "pk"]

@@ -10,8 +10,11 @@ import logging
 
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
+from django.utils import timezone
 
+from nodes.access import visible_testbeds
 from nodes.choices import Role
+from nodes.eui import normalize_eui
 from nodes.models import Membership, Node, Testbed
 from nodes.network_servers import (
     Device,
@@ -21,11 +24,13 @@ from nodes.network_servers import (
     get_network_server,
     normalize_app_key,
 )
+from nodes.signals import node_retired
 from vlp_site.trace.choices import Level
 from vlp_site.trace.services import emit
 
 logger = logging.getLogger("vlp.nodes")
 
+DEV_EUI_UNAVAILABLE = "This DevEUI cannot be used here."
 NODE_FIELDS = ("name", "dev_eui", "join_eui", "description", "x", "y", "z", "enabled")
 
 
@@ -35,13 +40,34 @@ def _save_validated(node: Node) -> None:
     try:
         node.save()
     except IntegrityError as exc:  # a concurrent request took the name or DevEUI
-        raise ValidationError({"dev_eui": ["A node with this DevEUI or name already exists."]}) from exc
+        raise ValidationError({"dev_eui": [f"{DEV_EUI_UNAVAILABLE} (or the name is taken)"]}) from exc
+
+
+def _refuse_a_taken_dev_eui(node: Node, user) -> None:
+    """A DevEUI is unique over every testbed: say whose it is only to who may see that node.
+
+    To anyone else the refusal says nothing of another testbed (``DEV_EUI_UNAVAILABLE``).
+    """
+    try:
+        dev_eui = normalize_eui(node.dev_eui)
+    except ValidationError:
+        return  # full_clean says what is wrong with it
+    holder = Node.objects.filter(dev_eui=dev_eui).select_related("testbed").first()
+    if holder is None:
+        return
+    if not visible_testbeds(user).filter(pk=holder.testbed_id).exists():
+        raise ValidationError({"dev_eui": [DEV_EUI_UNAVAILABLE]})
+    state = "retired node" if holder.retired_at else "node"
+    raise ValidationError(
+        {"dev_eui": [f"The {state} {holder.name} of {holder.testbed.name} has this DevEUI already."]}
+    )
 
 
 @transaction.atomic
 def add_node(*, testbed: Testbed, user, **fields) -> Node:
     """Add a node to our inventory (the device already exists in the network server)."""
     node = Node(testbed=testbed, created_by=user if getattr(user, "is_authenticated", False) else None, **fields)
+    _refuse_a_taken_dev_eui(node, user)
     _save_validated(node)
     emit(
         testbed,
@@ -86,6 +112,7 @@ def create_node(*, testbed: Testbed, user, app_key: str, **fields) -> Node:
     logged or traced.
     """
     node = Node(testbed=testbed, created_by=user if getattr(user, "is_authenticated", False) else None, **fields)
+    _refuse_a_taken_dev_eui(node, user)
     node.full_clean()
     try:
         app_key = normalize_app_key(app_key)
@@ -120,33 +147,66 @@ def create_node(*, testbed: Testbed, user, app_key: str, **fields) -> Node:
 
 
 @transaction.atomic
-def delete_node(node: Node, *, user) -> None:
-    """Delete the node from our inventory and its device from the network server.
+def retire_node(node: Node, *, user) -> None:
+    """Take the node out of service: its device leaves the network server, the node leaves
+    every list and plan, its unfinished configurations fail, its history stays.
 
     A device the network server does not have is not an error; a network server that
-    cannot be reached (``NetworkServerUnavailable``) or refuses leaves the node in place.
+    cannot be reached (``NetworkServerUnavailable``) or refuses leaves the node in service.
     """
-    testbed, name, dev_eui = node.testbed, node.name, node.dev_eui
-    node.delete()
-    ns = get_network_server()
-    try:
-        application_id = ns.application_id(testbed)
-    except NotConfigured:
-        existed = False  # no application, so no device in the network server
-    else:
-        try:
-            existed = ns.delete_device(application_id, dev_eui)
-        except DeviceRefused as exc:
-            raise ValidationError({"network_server": [str(exc)]}) from None
-    where = f"the inventory and the network server ({ns.name})" if existed else "the inventory"
+    node = Node.objects.select_for_update().select_related("testbed").get(pk=node.pk)
+    if node.retired_at is not None:
+        return
+    testbed = node.testbed
+    node.retired_at, node.enabled = timezone.now(), False
+    node.save(update_fields=["retired_at", "enabled"])
+    existed = _delete_device(node)
+    node_retired.send(sender=Node, node=node, user=user)
+    where = f"the network server ({get_network_server().name}) and the inventory" if existed else "the inventory"
     emit(
         testbed,
-        "node.deleted",
-        f"Node {name} ({dev_eui}) deleted from {where}.",
+        "node.retired",
+        f"Node {node.name} ({node.dev_eui}) retired: removed from {where}; its history is kept.",
         actor=user,
         level=Level.WARNING,
-        data={"dev_eui": dev_eui, "in_network_server": existed},
+        data={"dev_eui": node.dev_eui, "in_network_server": existed},
     )
+
+
+@transaction.atomic
+def purge_node(node: Node, *, user) -> int:
+    """Erase the node and its whole configuration history (a manager's explicit choice);
+    returns how many history rows went with it."""
+    node = Node.objects.select_for_update().select_related("testbed").get(pk=node.pk)
+    testbed, name, dev_eui = node.testbed, node.name, node.dev_eui
+    existed = False if node.retired_at else _delete_device(node)
+    if node.retired_at is None:
+        node_retired.send(sender=Node, node=node, user=user)
+    history, _ = node.configurations.all().delete()
+    node.delete()
+    emit(
+        testbed,
+        "node.purged",
+        f"Node {name} ({dev_eui}) purged with its history ({history} row(s))"
+        + (f"; removed from the network server ({get_network_server().name})." if existed else "."),
+        actor=user,
+        level=Level.WARNING,
+        data={"dev_eui": dev_eui, "history_rows": history, "in_network_server": existed},
+    )
+    return history
+
+
+def _delete_device(node: Node) -> bool:
+    """Remove the node's device from the network server; whether it had one."""
+    ns = get_network_server()
+    try:
+        application_id = ns.application_id(node.testbed)
+    except NotConfigured:
+        return False  # no application, so no device in the network server
+    try:
+        return ns.delete_device(application_id, node.dev_eui)
+    except DeviceRefused as exc:
+        raise ValidationError({"network_server": [str(exc)]}) from None
 
 
 LAST_MANAGER = "A testbed keeps at least one manager."

@@ -117,6 +117,12 @@ def warn(testbeds, kind: str, message: str, data: dict) -> None:
             emit(testbed, kind, message, level=Level.WARNING, data=data)
 
 
+def _in_service():
+    # A retired node's device left the network server: whatever still arrives for it
+    # is an unknown device's, and changes no state.
+    return Node.objects.select_related("testbed").filter(retired_at__isnull=True)
+
+
 class NodeCache:
     """The listener's nodes by DevEUI, all loaded in one query and reloaded every ``ttl_s`` seconds.
 
@@ -132,10 +138,10 @@ class NodeCache:
 
     def get(self, dev_eui: str) -> Node | None:
         if time.monotonic() - self._loaded_at > self.ttl_s:
-            self._nodes = {node.dev_eui: node for node in Node.objects.select_related("testbed")}
+            self._nodes = {node.dev_eui: node for node in _in_service()}
             self._loaded_at = time.monotonic()
         if dev_eui not in self._nodes:
-            self._nodes[dev_eui] = Node.objects.select_related("testbed").filter(dev_eui=dev_eui).first()
+            self._nodes[dev_eui] = _in_service().filter(dev_eui=dev_eui).first()
         return self._nodes[dev_eui]
 
     def clear(self) -> None:
@@ -150,7 +156,7 @@ def handle_message(
     try:
         event = ns.parse_event(topic, payload)
     except MalformedEvent as exc:
-        node = Node.objects.select_related("testbed").filter(dev_eui=exc.dev_eui).first() if exc.dev_eui else None
+        node = _in_service().filter(dev_eui=exc.dev_eui).first() if exc.dev_eui else None
         testbeds = [node.testbed] if node else testbeds_of_application(ns, exc.application_id)
         warn(testbeds, "listener.malformed", f"Malformed message on {topic[:200]}: {exc}", {"topic": topic[:200]})
         return Outcome("malformed", str(exc))
@@ -159,7 +165,7 @@ def handle_message(
     node = (
         nodes.get(event.dev_eui)
         if nodes
-        else Node.objects.select_related("testbed").filter(dev_eui=event.dev_eui).first()
+        else _in_service().filter(dev_eui=event.dev_eui).first()
     )
     if node is None or not _same_application(ns, node, event.application_id):
         warn(

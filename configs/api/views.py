@@ -99,7 +99,7 @@ class TestbedLightsView(generics.ListAPIView):
     def get_queryset(self):
         if getattr(self, "swagger_fake_view", False):
             return Node.objects.none()
-        return Node.objects.filter(testbed=self.get_testbed()).order_by("name", "pk")
+        return Node.objects.filter(testbed=self.get_testbed(), retired_at__isnull=True).order_by("name", "pk")
 
     def get_serializer_context(self):
         context = super().get_serializer_context()

@@ -14,10 +14,16 @@ class NodeFilter(django_filters.FilterSet):
     testbed = django_filters.CharFilter(field_name="testbed__slug", help_text="Testbed slug.")
     dev_eui = django_filters.CharFilter(method="filter_dev_eui", help_text="Exact DevEUI, any spelling.")
     enabled = StrictBooleanFilter(help_text="true or false.")
+    retired = StrictBooleanFilter(
+        method="filter_retired", help_text="true: only retired nodes. Without it, or false: nodes in service."
+    )
 
     class Meta:
         model = Node
-        fields = ["testbed", "enabled", "dev_eui"]
+        fields = ["testbed", "enabled", "dev_eui", "retired"]
+
+    def filter_retired(self, queryset, name, value):
+        return queryset.filter(retired_at__isnull=not value)
 
     def filter_dev_eui(self, queryset, name, value):
         try:

@@ -127,8 +127,9 @@ class NodeSerializer(serializers.ModelSerializer):
             "last_seen_at",
             "battery_mv",
             "temperature_c",
+            "retired_at",
         ]
-        read_only_fields = ["created_at", "last_seen_at", "battery_mv", "temperature_c"]
+        read_only_fields = ["created_at", "last_seen_at", "battery_mv", "temperature_c", "retired_at"]
         # Uniqueness is checked by the model (full_clean) so API and admin say the same.
         validators = []
 

@@ -5,7 +5,7 @@ from django.db.models import Count, OuterRef, Subquery
 from django.http import Http404
 from django.shortcuts import get_object_or_404
 from django_filters.rest_framework import DjangoFilterBackend
-from drf_spectacular.utils import extend_schema
+from drf_spectacular.utils import OpenApiParameter, extend_schema
 from rest_framework import viewsets
 from rest_framework.exceptions import APIException, PermissionDenied
 from rest_framework.filters import OrderingFilter
@@ -155,11 +155,15 @@ class NodeViewSet(viewsets.ModelViewSet):
     lookup_value_regex = r"[0-9A-Fa-f:\-]{16,23}"
 
     def get_queryset(self):
-        return (
+        nodes = (
             Node.objects.filter(testbed__in=visible_testbeds(self.request.user))
             .select_related("testbed", "created_by")
             .order_by("testbed__name", "name", "pk")
         )
+        # A retired node is out of the list unless asked for (?retired=true); its own page stays.
+        if self.action == "list" and "retired" not in self.request.query_params:
+            nodes = nodes.filter(retired_at__isnull=True)
+        return nodes
 
     def get_serializer_class(self):
         if self.action in ("update", "partial_update"):
@@ -190,13 +194,35 @@ class NodeViewSet(viewsets.ModelViewSet):
                 serializer.instance = services.add_node(testbed=testbed, user=self.request.user, **data)
 
     def perform_update(self, serializer):
+        if serializer.instance.retired_at is not None:
+            raise ValidationError({"retired_at": ["A retired node is not changed; purge it to use its DevEUI again."]})
         serializer.instance = services.update_node(
             serializer.instance, user=self.request.user, **serializer.validated_data
         )
 
+    @extend_schema(
+        parameters=[
+            OpenApiParameter(
+                "purge",
+                bool,
+                description="true: erase the node and its configuration history for good. "
+                "Without it the node is retired: out of the network server and every list, its history kept.",
+            )
+        ],
+        responses={204: None},
+    )
+    def destroy(self, request, *args, **kwargs):
+        return super().destroy(request, *args, **kwargs)
+
     def perform_destroy(self, instance):
+        purge = self.request.query_params.get("purge", "false").lower()
+        if purge not in ("true", "false"):
+            raise ValidationError({"purge": ["Enter true or false."]})
         with network_server_errors():
-            services.delete_node(instance, user=self.request.user)
+            if purge == "true":
+                services.purge_node(instance, user=self.request.user)
+            else:
+                services.retire_node(instance, user=self.request.user)
 
 
 class NetworkServerUnavailableError(APIException):

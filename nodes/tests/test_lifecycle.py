@@ -94,24 +94,27 @@ def test_invalid_fields_are_refused_before_the_network_server_is_asked(ns, testb
     assert ns.calls == []
 
 
-def test_delete_removes_the_node_from_both(ns, testbed, users):
+def test_retiring_removes_the_device_from_the_network_server_and_keeps_the_node(ns, testbed, users):
     node = create(testbed, users["manager"])
-    services.delete_node(node, user=users["manager"])
-    assert ns.devices == {} and not Node.objects.exists()
-    assert TraceEvent.objects.get(kind="node.deleted").data["in_network_server"] is True
+    services.retire_node(node, user=users["manager"])
+    assert ns.devices == {}
+    node.refresh_from_db()
+    assert node.retired_at is not None and not node.enabled
+    event = TraceEvent.objects.get(kind="node.retired")
+    assert event.data["in_network_server"] is True and "history is kept" in event.message
 
 
 def test_a_device_already_missing_in_the_network_server_is_not_an_error(ns, nodes, users):
-    services.delete_node(nodes[0], user=users["manager"])
-    assert not Node.objects.filter(pk=nodes[0].pk).exists()
-    assert "deleted from the inventory." in TraceEvent.objects.get(kind="node.deleted").message
+    services.retire_node(nodes[0], user=users["manager"])
+    assert Node.objects.get(pk=nodes[0].pk).retired_at is not None
+    assert "removed from the inventory" in TraceEvent.objects.get(kind="node.retired").message
 
 
-def test_an_unreachable_network_server_leaves_the_node_in_place(ns, nodes, users):
+def test_an_unreachable_network_server_leaves_the_node_in_service(ns, nodes, users):
     ns.away = True
     with pytest.raises(NetworkServerUnavailable):
-        services.delete_node(nodes[0], user=users["manager"])
-    assert Node.objects.filter(dev_eui=nodes[0].dev_eui).exists()
+        services.retire_node(nodes[0], user=users["manager"])
+    assert Node.objects.get(dev_eui=nodes[0].dev_eui).retired_at is None
 
 
 # --- through the API
@@ -163,10 +166,12 @@ def test_the_api_reports_a_refusal_as_400_and_an_unreachable_network_server_as_5
     assert Node.objects.filter(pk=nodes[0].pk).exists()
 
 
-def test_the_api_deletes_by_dev_eui_from_both(ns, client_for, users, testbed):
+def test_the_api_retires_by_dev_eui_from_the_network_server_and_purges_on_request(ns, client_for, users, testbed):
     create(testbed, users["manager"])
     assert client_for(users["manager"]).delete("/api/v1/nodes/70:B3:D5:7E:D0:00:00:AA/").status_code == 204
-    assert ns.devices == {} and not Node.objects.filter(dev_eui=EUI).exists()
+    assert ns.devices == {} and Node.objects.get(dev_eui=EUI).retired_at is not None
+    assert client_for(users["manager"]).delete(f"/api/v1/nodes/{EUI}/?purge=true").status_code == 204
+    assert not Node.objects.filter(dev_eui=EUI).exists()
 
 
 # --- through the admin

@@ -27,9 +27,9 @@ def test_updating_a_node_traces_only_real_changes(nodes, users):
     assert event.data["fields"] == ["description", "enabled"]
 
 
-def test_deleting_a_node_traces_it_as_a_warning(nodes, users):
-    services.delete_node(nodes[0], user=users["manager"])
-    assert TraceEvent.objects.get(kind="node.deleted").level == "warning"
+def test_retiring_a_node_traces_it_as_a_warning(nodes, users):
+    services.retire_node(nodes[0], user=users["manager"])
+    assert TraceEvent.objects.get(kind="node.retired").level == "warning"
 
 
 def test_setting_a_membership_twice_with_the_same_role_changes_nothing(testbed, users):
