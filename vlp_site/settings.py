@@ -23,6 +23,15 @@ DATA_DIR = Path(env_str("VLP_DATA_DIR", str(BASE_DIR / "var")))
 DEBUG = env_bool("DEBUG", False)
 ALLOWED_HOSTS = env_list("ALLOWED_HOSTS", ["127.0.0.1", "localhost", "[::1]"])
 CSRF_TRUSTED_ORIGINS = env_list("CSRF_TRUSTED_ORIGINS", [])
+# Served over HTTPS only (directly, or by a proxy named in TRUSTED_PROXIES): cookies are
+# sent over HTTPS only, plain HTTP is redirected, and browsers are told to keep to HTTPS
+# (HSTS, for an hour by default: long enough to matter, short enough to undo a mistake).
+HTTPS = env_bool("HTTPS", False)
+SESSION_COOKIE_SECURE = CSRF_COOKIE_SECURE = SECURE_SSL_REDIRECT = HTTPS
+SECURE_HSTS_SECONDS = env_int("SECURE_HSTS_SECONDS", 3600 if HTTPS else 0, minimum=0)
+# Only where every subdomain is HTTPS too, and for the browsers' preload list: the deployer's choice.
+SECURE_HSTS_INCLUDE_SUBDOMAINS = env_bool("SECURE_HSTS_INCLUDE_SUBDOMAINS", False)
+SECURE_HSTS_PRELOAD = env_bool("SECURE_HSTS_PRELOAD", False)
 
 
 def _secret_key() -> str:

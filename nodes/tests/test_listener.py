@@ -169,14 +169,23 @@ def test_it_subscribes_to_the_events_of_every_testbeds_application(listener, tes
 def test_broker_state_changes_are_traced_and_recorded_for_the_api(listener, testbed, client_for, users):
     listener.broker_state_changed("connected", 1_700_000_000.0, "")
     assert TraceEvent.objects.get(kind="broker.connected").testbed == testbed
-    body = client_for(users["viewer"]).get("/api/v1/broker/").json()
+    body = client_for(users["staff"]).get("/api/v1/broker/").json()
     assert body["state"] == "connected" and body["listeners"][0]["client_id"] == "test-listener"
     listener.broker_state_changed("disconnected", 1_700_000_100.0, "connection lost")
     assert TraceEvent.objects.get(kind="broker.disconnected").level == "warning"
-    body = client_for(users["viewer"]).get("/api/v1/broker/").json()
+    body = client_for(users["staff"]).get("/api/v1/broker/").json()
     assert body["state"] == "disconnected"
     assert body["since"].startswith("2023-11-14T22:15:00")
     assert body["url"] == "mqtt://127.0.0.1:11883"
+
+
+def test_members_see_the_brokers_state_but_not_where_it_runs_and_others_see_nothing(listener, client_for, users):
+    listener.broker_state_changed("connected", 1_700_000_000.0, "")
+    body = client_for(users["viewer"]).get("/api/v1/broker/").json()
+    assert body["state"] == "connected" and body["url"] == ""
+    assert not {"client_id", "host", "pid"} & set(body["listeners"][0])
+    refused = client_for(users["outsider"]).get("/api/v1/broker/")
+    assert refused.status_code == 403 and "host" not in refused.content.decode()
 
 
 def test_the_broker_endpoint_says_when_no_listener_runs(client_for, users):

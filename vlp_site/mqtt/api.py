@@ -5,6 +5,7 @@ from __future__ import annotations
 from django.conf import settings
 from drf_spectacular.utils import extend_schema, inline_serializer
 from rest_framework import serializers
+from rest_framework.permissions import BasePermission
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
@@ -12,15 +13,28 @@ from vlp_site.mqtt import status
 from vlp_site.mqtt.connection import parse_mqtt_url
 
 _LISTENER_FIELDS = {
-    "client_id": serializers.CharField(),
+    "client_id": serializers.CharField(required=False, help_text="Staff only."),
     "running": serializers.BooleanField(),
     "state": serializers.CharField(help_text="connected, disconnected, stopped or not running"),
     "since": serializers.DateTimeField(allow_null=True),
     "detail": serializers.CharField(),
     "heartbeat_at": serializers.DateTimeField(allow_null=True),
-    "host": serializers.CharField(),
-    "pid": serializers.IntegerField(allow_null=True),
+    "host": serializers.CharField(required=False, help_text="Staff only."),
+    "pid": serializers.IntegerField(required=False, allow_null=True, help_text="Staff only."),
 }
+
+
+class MemberOfATestbed(BasePermission):
+    message = "Only members of a testbed see the platform's broker connection."
+
+    def has_permission(self, request, view):
+        user = request.user
+        # ``memberships``: the inventory's reverse relation, read without importing the app.
+        return bool(user and user.is_authenticated and (user.is_staff or user.memberships.exists()))
+
+
+# What only staff see of a listener: where it runs.
+STAFF_ONLY_FIELDS = ("client_id", "host", "pid")
 
 
 class BrokerView(APIView):
@@ -28,14 +42,17 @@ class BrokerView(APIView):
 
     ``state`` is ``connected`` when a running listener holds a connection,
     ``disconnected`` when listeners run but none is connected (``since`` then says
-    since when), and ``no listener`` when none has reported for a while.
+    since when), and ``no listener`` when none has reported for a while. Members of
+    a testbed see that; staff also see where each listener runs and the broker's URL.
     """
+
+    permission_classes = [MemberOfATestbed]
 
     @extend_schema(
         responses=inline_serializer(
             "Broker",
             {
-                "url": serializers.CharField(help_text="The broker's address, without credentials."),
+                "url": serializers.CharField(help_text="The broker's address without credentials (staff; else '')."),
                 "network_server": serializers.CharField(),
                 "state": serializers.CharField(),
                 "since": serializers.DateTimeField(allow_null=True),
@@ -53,9 +70,11 @@ class BrokerView(APIView):
             state, since = "disconnected", min(entry["since"] for entry in running)
         else:
             state, since = "no listener", listeners[0]["heartbeat_at"] if listeners else None
+        if not request.user.is_staff:
+            listeners = [{k: v for k, v in entry.items() if k not in STAFF_ONLY_FIELDS} for entry in listeners]
         return Response(
             {
-                "url": parse_mqtt_url(settings.MQTT_URL).display,
+                "url": parse_mqtt_url(settings.MQTT_URL).display if request.user.is_staff else "",
                 "network_server": settings.NETWORK_SERVER,
                 "state": state,
                 "since": since,

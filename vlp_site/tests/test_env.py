@@ -81,3 +81,28 @@ def test_a_malformed_setting_stops_the_platform_at_start_up(tmp_path):
 def test_a_short_secret_key_is_refused(tmp_path):
     result = _settings_in_subprocess(VLP_DATA_DIR=str(tmp_path), SECRET_KEY="short")
     assert result.returncode != 0 and "SECRET_KEY" in result.stderr
+
+
+def test_an_https_deployment_passes_djangos_deploy_checks():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    import secrets
+
+    env = {
+        **os.environ,
+        "HTTPS": "true",
+        "SECURE_HSTS_INCLUDE_SUBDOMAINS": "true",
+        "SECURE_HSTS_PRELOAD": "true",
+        "SECRET_KEY": secrets.token_urlsafe(50),
+        "DEBUG": "false",
+    }
+    env.pop("DATABASE_URL", None)
+    check = subprocess.run(
+        [sys.executable, "manage.py", "check", "--deploy", "--fail-level", "WARNING"],
+        cwd=root, env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert check.returncode == 0, check.stdout + check.stderr
