@@ -35,6 +35,21 @@ def _clear_cache():
     cache.clear()
 
 
+@pytest.fixture(autouse=True)
+def virtual_registry(monkeypatch):
+    """What the virtual network server's adapter writes to its registry (a retained message per
+    device, nodes.network_servers.virtual): a stand-in for the broker, which unit tests have not.
+    The integration tests reach the real broker and the real virtual server."""
+    published = []
+
+    class Broker:
+        def publish(self, topic, payload, *, qos=1, retain=False, timeout=None):
+            published.append((topic, payload, qos, retain))
+
+    monkeypatch.setattr("nodes.network_servers.virtual.get_connection", lambda: Broker())
+    return published
+
+
 @pytest.fixture
 def testbed(db):
     return Testbed.objects.create(name="Lab A", slug="lab-a", application_id="app-a")

@@ -243,3 +243,25 @@ def test_the_mqtt_console_subscribes_and_publishes_through_the_platform_below_it
     status, trace = platform.api("GET", "/api/v1/trace/?testbed=it-fast&kind=mqtt_console.")
     assert {e["kind"] for e in trace["results"]} == {"mqtt_console.subscribed", "mqtt_console.published"}
     assert all(e["actor"] == "operator" for e in trace["results"])
+
+
+def test_a_retired_node_is_gone_from_the_virtual_network_server_too(platform):
+    retired, kept = platform.nodes["it-fast"][58], platform.nodes["it-fast"][59]
+    status, _ = platform.api("DELETE", f"/api/v1/nodes/{retired}/")
+    assert status == 204
+    events = Subscriber(platform.mosquitto.port, "application/it-fast/device/+/event/txack")
+    publisher = mqtt.Client(CallbackAPIVersion.VERSION2, client_id=f"it-{uuid.uuid4().hex[:8]}")
+    publisher.connect("127.0.0.1", platform.mosquitto.port)
+    publisher.loop_start()
+    try:
+        for dev_eui in (retired, kept):  # a downlink straight to the network server, as any client could
+            body = {"id": str(uuid.uuid4()), "devEui": dev_eui, "fPort": 10, "data": "AQPoMg=="}
+            topic = f"application/it-fast/device/{dev_eui}/command/down"
+            publisher.publish(topic, json.dumps(body), qos=1).wait_for_publish(5)
+        wait_until(lambda: any(kept in topic for topic, _, _ in events.messages), 5, what="the kept node's txack")
+        time.sleep(0.5)
+        assert not any(retired in topic for topic, _, _ in events.messages)
+    finally:
+        publisher.loop_stop()
+        publisher.disconnect()
+        events.close()

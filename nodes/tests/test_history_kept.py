@@ -118,3 +118,8 @@ def test_another_testbeds_dev_eui_is_refused_without_saying_whose(client_for, us
     message = response.json()["dev_eui"][0]
     assert message == "This DevEUI cannot be used here."
     assert "exist" not in message and "theirs" not in message and "Lab B" not in message
+
+
+def test_retiring_deletes_the_device_from_the_virtual_network_servers_registry(manager_client, nodes, virtual_registry):
+    manager_client.delete(f"/api/v1/nodes/{nodes[0].dev_eui}/")
+    assert virtual_registry == [(f"vlp-virtual/devices/{nodes[0].dev_eui}", b"", 1, True)]

@@ -22,11 +22,17 @@ from google.protobuf import json_format
 from paho.mqtt.enums import CallbackAPIVersion
 
 from configs import airtime
+from nodes.network_servers.virtual import DEVICE_TOPIC
 from simulator.network_server.node import VirtualNode
 
 logger = logging.getLogger("vlp.simulator.network_server")
 
 DOWNLINK_TOPIC = re.compile(r"^application/([^/]+)/device/([0-9a-fA-F]{16})/command/down$")
+# The device registry (there is no gRPC API as ChirpStack has): a retained message per
+# device, ``{"application_id": …}`` while it exists, empty once it is deleted; written by
+# the platform's adapter.
+DEVICE_FILTER = DEVICE_TOPIC.format(dev_eui="+")
+_DEVICE_TOPIC = re.compile("^" + re.escape(DEVICE_TOPIC).replace(r"\{dev_eui\}", "([0-9a-f]{16})") + "$")
 GATEWAY_ID = "0016c001ff1e5a00"
 
 
@@ -71,6 +77,7 @@ class VirtualNetworkServer:
         self.applications: dict[str, str] = dict(devices or {})
         self.gateways: dict[str, Gateway] = {}
         self.seen_ids: set[str] = set()
+        self.deleted: set[str] = set()  # devices the registry deleted: their downlinks are refused
         self.fcnt: dict[str, int] = {}
         self.counts = {"downlinks": 0, "txack": 0, "uplinks": 0, "errors": 0}
         self._jobs: list[_Job] = []
@@ -111,7 +118,7 @@ class VirtualNetworkServer:
 
     def _on_connect(self, client, userdata, flags, reason_code, properties):
         if not reason_code.is_failure:
-            client.subscribe("application/+/device/+/command/down", qos=1)
+            client.subscribe([("application/+/device/+/command/down", 1), (DEVICE_FILTER, 1)])
             logger.info("virtual network server connected to %s:%s", *self._address)
 
     # --- the job queue (txack and uplinks happen later than the downlink)
@@ -141,10 +148,33 @@ class VirtualNetworkServer:
     # --- downlinks
 
     def _on_message(self, client, userdata, message):
+        device = _DEVICE_TOPIC.match(message.topic)
+        if device is not None:
+            self.handle_device(device.group(1), bytes(message.payload))
+            return
         match = DOWNLINK_TOPIC.match(message.topic)
         if match is None:
             return
         self.handle_downlink(match.group(1), match.group(2).lower(), bytes(message.payload))
+
+    def handle_device(self, dev_eui: str, payload: bytes) -> str:
+        """A registry message: the device was created (JSON with its application) or deleted (empty)."""
+        if not payload:
+            with self._lock:
+                self.deleted.add(dev_eui)
+                self.applications.pop(dev_eui, None)
+                self.nodes.pop(dev_eui, None)
+            logger.info("device %s deleted", dev_eui)
+            return "deleted"
+        try:
+            application_id = str(json.loads(payload)["application_id"])
+        except (ValueError, KeyError, TypeError):
+            logger.warning("ignored a malformed registry message for %s", dev_eui)
+            return "malformed"
+        with self._lock:
+            self.deleted.discard(dev_eui)
+            self.applications[dev_eui] = application_id
+        return "created"
 
     def handle_downlink(self, application_id: str, dev_eui: str, payload: bytes) -> str:
         """What ChirpStack does with a ``command/down`` message; returns what happened (for tests)."""
@@ -161,6 +191,10 @@ class VirtualNetworkServer:
             logger.warning("ignored a downlink whose devEui differs from its topic (%s)", dev_eui)
             return "malformed"
         with self._lock:
+            if dev_eui in self.deleted:  # as ChirpStack refuses to queue for a device it does not have
+                self.counts["errors"] += 1
+                logger.warning("ignored a downlink for the deleted device %s", dev_eui)
+                return "unknown_device"
             if item_id in self.seen_ids:
                 return "duplicate"  # ChirpStack keeps one queue item per id
             self.seen_ids.add(item_id)

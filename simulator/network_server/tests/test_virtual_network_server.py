@@ -128,3 +128,14 @@ def test_malformed_downlinks_are_ignored(server):
     assert ns.handle_downlink("app", EUI, b"{nope") == "malformed"
     assert ns.handle_downlink("app", EUI, b'{"id": "x", "fPort": 10}') == "malformed"
     assert ns.handle_downlink("app", "0000000000000002", downlink(b"\x00")) == "malformed"
+
+
+def test_a_device_deleted_in_the_registry_gets_no_answer_and_one_created_again_does():
+    ns = VirtualNetworkServer("mqtt://127.0.0.1:1", Settings(airtime_scale=0, report_delay_s=0), {EUI: "app"})
+    body = {"id": str(uuid.uuid4()), "fPort": 10, "data": base64.b64encode(b"\x01\x03\xe8\x32").decode()}
+    assert ns.handle_device(EUI, b"") == "deleted"
+    assert EUI not in ns.applications
+    assert ns.handle_downlink("app", EUI, json.dumps(body).encode()) == "unknown_device"
+    assert ns.handle_device(EUI, b'{"application_id": "app"}') == "created"
+    assert ns.handle_downlink("app", EUI, json.dumps(body).encode()) == "scheduled"
+    assert ns.handle_device(EUI, b"not json") == "malformed"
