@@ -84,6 +84,7 @@ class TestbedSocket(AsyncJsonWebsocketConsumer):
     required_role: str = ""
     testbed: Testbed | None = None
     access_group_name: str | None = None
+    closing = False  # set once the socket is being closed: nothing more goes out on it
 
     async def accept_if_allowed(self) -> bool:
         """Look the testbed up for the socket's user; join the user's access group and accept,
@@ -111,6 +112,14 @@ class TestbedSocket(AsyncJsonWebsocketConsumer):
 
     async def access_changed(self, message):
         await self.still_allowed()
+
+    async def close(self, code=None, reason=None):
+        self.closing = True
+        await super().close(code=code, reason=reason)
+
+    async def send_json(self, content, close=False):
+        if not self.closing:
+            await super().send_json(content, close=close)
 
     async def disconnect(self, code):
         if self.access_group_name:

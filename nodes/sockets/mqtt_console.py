@@ -65,7 +65,6 @@ class MqttConsoleConsumer(TestbedSocket):
     required_role = Role.OPERATOR
     connection = None
     pump = None
-    closing = False
 
     async def connect(self):
         self.handles: dict[str, int] = {}
@@ -100,11 +99,6 @@ class MqttConsoleConsumer(TestbedSocket):
         if self.pump is not None:
             self.pump.cancel()
         await super().disconnect(code)
-
-    async def close(self, code=None, reason=None):
-        # Nothing more reaches a socket that is closing, not even what was queued.
-        self.closing = True
-        await super().close(code=code, reason=reason)
 
     async def receive_json(self, content, **kwargs):
         if self.connection is None or self.closing or not await self.still_allowed():
