@@ -10,7 +10,6 @@ api_v1 = [
     path("auth/token/", ObtainTokenView.as_view(), name="auth-token"),
     path("", include("nodes.api.urls")),
     path("", include("configs.api.urls")),
-    path("", include("vlp_site.trace.api.urls")),
     path("", include("vlp_site.mqtt.urls")),
     path("", include("detection.api.urls")),
     # Anything else below the API answers a JSON 404, as every API error does.

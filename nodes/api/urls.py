@@ -1,6 +1,7 @@
 from django.urls import include, path
 from rest_framework.routers import SimpleRouter
 
+from nodes.api.trace import TraceListView
 from nodes.api.views import MemberViewSet, NodeViewSet, TestbedViewSet
 
 router = SimpleRouter()
@@ -13,4 +14,5 @@ members.register("members", MemberViewSet, basename="testbed-member")
 urlpatterns = [
     path("testbeds/<slug:testbed_slug>/", include(members.urls)),
     *router.urls,
+    path("trace/", TraceListView.as_view(), name="trace-list"),
 ]

@@ -1,19 +1,11 @@
-import django_filters
+"""``GET trace/``: the persisted trace, of the testbeds the user may see (the trace app knows no testbeds' rules)."""
+
 from rest_framework import generics
 
 from nodes.access import visible_testbeds
+from vlp_site.trace.api.filters import TraceFilter
 from vlp_site.trace.api.serializers import TraceEventSerializer
 from vlp_site.trace.models import TraceEvent
-
-
-class TraceFilter(django_filters.FilterSet):
-    testbed = django_filters.CharFilter(field_name="testbed__slug", help_text="Testbed slug.")
-    kind = django_filters.CharFilter(lookup_expr="startswith", help_text="Kind or kind prefix, e.g. 'node.'.")
-    since = django_filters.IsoDateTimeFilter(field_name="time", lookup_expr="gte")
-
-    class Meta:
-        model = TraceEvent
-        fields = ["testbed", "level", "kind", "since"]
 
 
 class TraceListView(generics.ListAPIView):
