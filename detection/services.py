@@ -1,7 +1,9 @@
 """Captures: a frame (uploaded or fetched from the robot) through the pipeline, kept with its result.
 
 The API creates a pending capture and a Celery task runs it (``run_capture``);
-periodic fetching re-schedules itself per robot. Every outcome is traced.
+periodic fetching re-schedules itself per robot. Every outcome is traced. This
+module never imports ``detection.tasks``: it sends ``detection.signals``, whose
+receivers there enqueue the tasks.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from detection.lights import NodeLight
 from detection.models import Capture, Robot
 from detection.pipeline import process_frame
 from detection.robot_client import RobotClient, RobotError
+from detection.signals import capture_pending, periodic_fetch_started
 from nodes.models import Testbed
 from vlp_site.trace.choices import Level
 from vlp_site.trace.services import emit
@@ -78,9 +81,8 @@ def create_robot_capture(*, testbed: Testbed, user, detector: str = "") -> Captu
 
 
 def _enqueue(capture: Capture) -> None:
-    from detection.tasks import run_capture_task
-
-    transaction.on_commit(lambda: run_capture_task.delay(capture.pk))
+    # detection.tasks receives the signal and enqueues run_capture (this module never imports the tasks).
+    transaction.on_commit(lambda: capture_pending.send(sender=Capture, capture_id=capture.pk))
 
 
 def run_capture(capture_id: int) -> Capture | None:
@@ -184,10 +186,10 @@ def start_periodic(robot: Robot, period_s: float, *, user) -> Robot:
     robot.fetch_generation += 1
     robot.full_clean()
     robot.save(update_fields=["fetch_period_s", "fetch_generation"])
-    from detection.tasks import periodic_fetch_task
-
     generation = robot.fetch_generation
-    transaction.on_commit(lambda: periodic_fetch_task.delay(robot.pk, generation))
+    transaction.on_commit(
+        lambda: periodic_fetch_started.send(sender=Robot, robot_id=robot.pk, generation=generation)
+    )
     emit(
         robot.testbed,
         "robot.periodic_started",

@@ -1,4 +1,9 @@
-"""Celery tasks of the detection app: thin, by primary key, idempotent."""
+"""Celery tasks of the detection app: thin, by primary key, idempotent.
+
+They call ``detection.services``; the services reach them only through
+``detection.signals``, whose receivers (``detection/apps.py``) enqueue them, so
+the imports run one way: tasks → services.
+"""
 
 import threading
 
@@ -29,3 +34,4 @@ def periodic_fetch_task(robot_id: int, generation: int) -> None:
     delay = services.periodic_tick(robot_id, generation)
     if delay is not None:
         periodic_fetch_task.apply_async((robot_id, generation), countdown=delay)
+

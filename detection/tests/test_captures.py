@@ -199,3 +199,22 @@ def test_a_manager_sets_the_robot_and_an_operator_may_not(client_for, users, tes
     assert client_for(users["operator"]).put("/api/v1/testbeds/lab-a/robot/", body, format="json").status_code == 403
     assert client_for(users["manager"]).put("/api/v1/testbeds/lab-a/robot/", body, format="json").status_code == 200
     assert client_for(users["viewer"]).get("/api/v1/testbeds/lab-a/robot/").json()["height_m"] == 1.4
+
+
+def test_a_new_capture_and_a_periodic_start_enqueue_their_tasks_once_committed(
+    testbed, users, monkeypatch, django_capture_on_commit_callbacks
+):
+    # The services send detection.signals; the app's receivers enqueue the tasks.
+    from detection import services, tasks
+
+    sent = []
+    monkeypatch.setattr(tasks.run_capture_task, "delay", lambda *args: sent.append(("capture", *args)))
+    monkeypatch.setattr(tasks.periodic_fetch_task, "delay", lambda *args: sent.append(("periodic", *args)))
+    robot = Robot.objects.create(testbed=testbed, base_url="http://127.0.0.1:9", height_m=2.5)
+    with django_capture_on_commit_callbacks(execute=False) as callbacks:
+        capture = services.create_robot_capture(testbed=testbed, user=users["operator"])
+        robot = services.start_periodic(robot, 5, user=users["manager"])
+    assert sent == []  # nothing before the commit
+    for callback in callbacks:
+        callback()
+    assert sent == [("capture", capture.pk), ("periodic", robot.pk, robot.fetch_generation)]
