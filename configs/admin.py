@@ -3,7 +3,6 @@
 from django.contrib import admin
 
 from configs.models import Configuration, NodeConfiguration
-from nodes.admin import NODE_INLINES
 
 
 class ReadOnlyMixin:
@@ -41,9 +40,6 @@ class NodeConfigurationHistoryInline(_NodeConfigurationRows):
     verbose_name_plural = "configuration history"
 
 
-NODE_INLINES.append(NodeConfigurationHistoryInline)
-
-
 class NodeConfigurationInline(_NodeConfigurationRows):
     """The node rows of one configuration, in their order."""
 
@@ -75,6 +71,9 @@ class NodeConfigurationAdmin(ReadOnlyMixin, admin.ModelAdmin):
     list_filter = ["state", "modulation", "node__testbed"]
     search_fields = ["node__name", "node__dev_eui", "downlink_id"]
     list_select_related = ["node", "configuration"]
+    # Shown on each node's admin page: nodes' NodeAdmin collects the ``node_inline`` of
+    # the ModelAdmins registered on its site (nodes/admin.py, NodeAdmin.get_inlines).
+    node_inline = NodeConfigurationHistoryInline
 
     def has_view_permission(self, request, obj=None):
         return request.user.is_staff

@@ -115,8 +115,15 @@ class NodeAdmin(admin.ModelAdmin):
         return self.fieldsets
 
     def get_inlines(self, request, obj):
-        # The configuration history lives in the configs app, which registers its inline here.
-        return [*self.inlines, *NODE_INLINES]
+        # The extension point for apps above nodes: a ModelAdmin registered on this site
+        # may name a ``node_inline`` (configs' configuration history), shown on the
+        # node's page. nodes imports none of them, and they change nothing of this class.
+        extra = [
+            model_admin.node_inline
+            for model_admin in self.admin_site._registry.values()
+            if getattr(model_admin, "node_inline", None) is not None
+        ]
+        return [*self.inlines, *extra]
 
     def get_readonly_fields(self, request, obj=None):
         # A node's identity (testbed, DevEUI) is fixed once created, as in the API.
@@ -141,10 +148,6 @@ class NodeAdmin(admin.ModelAdmin):
     def delete_queryset(self, request, queryset):
         for node in queryset.select_related("testbed"):
             services.delete_node(node, user=request.user)
-
-
-# Filled by apps that show per-node history without nodes importing them.
-NODE_INLINES: list = []
 
 
 @admin.register(Membership)

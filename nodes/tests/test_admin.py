@@ -1,5 +1,8 @@
 """The Django admin keeps the inventory: list, search, add through the services, history read-only."""
 
+import datetime as dt
+from html.parser import HTMLParser
+
 import pytest
 
 from configs.services import create_configuration
@@ -15,10 +18,52 @@ def admin_client_(client, users):
     return client
 
 
+class _ResultRows(HTMLParser):
+    """The cells of the admin change list's result table: one list of texts per row
+    (a boolean cell reads as its icon's alt text, "True" or "False")."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self._in_table, self._cell = [], False, None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "table" and attrs.get("id") == "result_list":
+            self._in_table = True
+        elif self._in_table and tag == "tr":  # header row first, then one per node
+            self.rows.append([])
+        elif self._in_table and tag in ("td", "th") and self.rows:
+            self._cell = []
+        elif self._cell is not None and tag == "img":
+            self._cell.append(attrs.get("alt", ""))
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self._in_table = False
+        elif tag in ("td", "th") and self._cell is not None:
+            self.rows[-1].append(" ".join("".join(self._cell).split()))
+            self._cell = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def result_rows(page: str) -> dict[str, list[str]]:
+    """The change list's body rows by their first column's text (the name)."""
+    parser = _ResultRows()
+    parser.feed(page)
+    rows = [row[1:] for row in parser.rows[1:]]  # no header row, no action checkbox cell
+    return {row[0]: row[1:] for row in rows}
+
+
 def test_the_node_list_shows_testbed_dev_eui_enabled_and_last_seen(admin_client_, nodes):
-    page = admin_client_.get("/admin/nodes/node/").content.decode()
-    for text in ("Lab A", "70b3d57ed0000001", "Enabled", "Last seen at"):
-        assert text in page
+    seen = dt.datetime(2026, 3, 4, 5, 6, tzinfo=dt.UTC)
+    Node.objects.filter(pk=nodes[0].pk).update(last_seen_at=seen, battery_mv=3012)
+    Node.objects.filter(pk=nodes[1].pk).update(enabled=False)
+    rows = result_rows(admin_client_.get("/admin/nodes/node/").content.decode())
+    assert rows["node-1"] == ["Lab A", "70b3d57ed0000001", "True", "March 4, 2026, 5:06 a.m.", "3012"]
+    assert rows["node-2"] == ["Lab A", "70b3d57ed0000002", "False", "-", "-"]
 
 
 def test_the_node_list_searches_by_dev_eui(admin_client_, nodes):
