@@ -187,9 +187,7 @@ def start_periodic(robot: Robot, period_s: float, *, user) -> Robot:
     robot.full_clean()
     robot.save(update_fields=["fetch_period_s", "fetch_generation"])
     generation = robot.fetch_generation
-    transaction.on_commit(
-        lambda: periodic_fetch_started.send(sender=Robot, robot_id=robot.pk, generation=generation)
-    )
+    transaction.on_commit(lambda: periodic_fetch_started.send(sender=Robot, robot_id=robot.pk, generation=generation))
     emit(
         robot.testbed,
         "robot.periodic_started",

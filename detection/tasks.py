@@ -34,4 +34,3 @@ def periodic_fetch_task(robot_id: int, generation: int) -> None:
     delay = services.periodic_tick(robot_id, generation)
     if delay is not None:
         periodic_fetch_task.apply_async((robot_id, generation), countdown=delay)
-
