@@ -152,14 +152,34 @@ def test_duplicates_are_accepted_when_the_request_allows_them(testbed, users, no
 
 
 def test_a_node_may_be_given_its_own_current_light_again(testbed, users, nodes):
-    plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
-    plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    first = plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    first.node_configurations.update(state=State.APPLIED)
+    again = plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    assert resolved(again) == [("node-1", 200, 50, None, None)]
+    assert again.node_configurations.get().state == State.QUEUED
+    # Only the node itself is exempt: another node still may not take that light.
+    with pytest.raises(PlanningError):
+        plan(testbed, users["operator"], nodes[1:2], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
 
 
 def test_a_failed_configuration_does_not_hold_a_fingerprint(testbed, users, nodes):
     first = plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
     first.node_configurations.update(state=State.FAILED, reason="no report from node")
-    plan(testbed, users["operator"], nodes[1:2], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    second = plan(testbed, users["operator"], nodes[1:2], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    assert resolved(second) == [("node-2", 200, 50, None, None)]
+
+
+def test_a_failed_configuration_leaves_the_previous_light_holding_its_fingerprint(testbed, users, nodes):
+    # The node keeps its previous light when a configuration fails (wire protocol, "Errors").
+    applied = plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    applied.node_configurations.update(state=State.APPLIED)
+    failed = plan(testbed, users["operator"], nodes[:1], modulation="pwm", frequency_hz=300, duty_cycle_pct=50)
+    failed.node_configurations.update(state=State.FAILED, reason="bad length")
+    with pytest.raises(PlanningError) as raised:
+        plan(testbed, users["operator"], nodes[1:2], modulation="pwm", frequency_hz=200, duty_cycle_pct=50)
+    assert "node-1" in raised.value.errors["nodes"][0]
+    taken = plan(testbed, users["operator"], nodes[1:2], modulation="pwm", frequency_hz=300, duty_cycle_pct=50)
+    assert resolved(taken) == [("node-2", 300, 50, None, None)]  # the failed 300 Hz holds nothing
 
 
 def test_several_nodes_may_be_off_together(testbed, users, nodes):
