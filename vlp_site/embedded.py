@@ -38,10 +38,42 @@ def run_mqtt(host: str, port: int) -> None:
     asyncio.run(serve())
 
 
-def run_redis(host: str, port: int) -> None:
+def redis_server(host: str, port: int):
+    """fakeredis's TCP server, answering a command's error as Redis does.
+
+    fakeredis (2.40) closes the connection after any command that fails, such as
+    the EVALSHA of a script it has not seen yet: Celery's first connection then
+    died with "Connection closed by server" and was made again. Redis answers the
+    error (``NOSCRIPT``) and keeps the connection; so does this server.
+    """
+    import redis
     from fakeredis import TcpFakeServer
+    from fakeredis._clients._tcp_server import TCPFakeRequestHandler
+
+    class Handler(TCPFakeRequestHandler):
+        def setup(self):
+            super().setup()
+            client = self.current_client
+            if getattr(client, "answers_errors", False):
+                return
+            read_response = client.read_response
+
+            def read_response_or_error(*args, **kwargs):
+                try:
+                    return read_response(*args, **kwargs)
+                except redis.exceptions.ResponseError as error:
+                    return error  # written to the client as an error reply
+
+            client.read_response = read_response_or_error
+            client.answers_errors = True
 
     server = TcpFakeServer((host, port), server_type="redis")
+    server.RequestHandlerClass = Handler
+    return server
+
+
+def run_redis(host: str, port: int) -> None:
+    server = redis_server(host, port)
     server.daemon_threads = True
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):

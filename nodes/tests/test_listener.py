@@ -179,6 +179,13 @@ def test_broker_state_changes_are_traced_and_recorded_for_the_api(listener, test
     assert body["url"] == "mqtt://127.0.0.1:11883"
 
 
+def test_a_listener_that_stops_is_not_traced_as_having_lost_the_broker(listener, testbed):
+    listener.broker_state_changed("connected", 1_700_000_000.0, "")
+    listener.broker_state_changed("disconnected", 1_700_000_100.0, "stopped")
+    event = TraceEvent.objects.get(kind="broker.disconnected")
+    assert event.level == "info" and "stopping" in event.message and "reconnecting" not in event.message
+
+
 def test_the_broker_endpoint_says_when_no_listener_runs(client_for, users):
     assert client_for(users["viewer"]).get("/api/v1/broker/").json()["state"] == "no listener"
     assert client_for(None).get("/api/v1/broker/").status_code in (401, 403)

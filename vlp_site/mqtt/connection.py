@@ -31,6 +31,8 @@ logger = logging.getLogger("vlp.mqtt")
 
 CONNECTED = "connected"
 DISCONNECTED = "disconnected"
+#: The detail of a disconnection the client asked for (``stop()``).
+STOPPED = "stopped"
 CONNECTING = "connecting"
 
 
@@ -150,7 +152,7 @@ class BrokerConnection:
             self._started = False
             self.client.disconnect()
             self.client.loop_stop()
-            self._set_state(DISCONNECTED, "stopped")
+            self._set_state(DISCONNECTED, STOPPED)
 
     @property
     def connected(self) -> bool:
@@ -217,6 +219,9 @@ class BrokerConnection:
 
     def _handle_disconnect(self, client, userdata, flags, reason_code, properties) -> None:
         self._connected.clear()
+        if not self._started:  # stop() asked for it: not a lost broker
+            self._set_state(DISCONNECTED, STOPPED)
+            return
         self._set_state(DISCONNECTED, "" if not reason_code.is_failure else str(reason_code))
 
     def _handle_connect_fail(self, client, userdata) -> None:
@@ -241,7 +246,7 @@ class BrokerConnection:
         if changed:
             self.since = time.time()
             logger.log(
-                logging.INFO if state == CONNECTED else logging.WARNING,
+                logging.INFO if state == CONNECTED or detail == STOPPED else logging.WARNING,
                 "MQTT %s %s %s",
                 self.client_id,
                 state,

@@ -229,6 +229,8 @@ class Command(BaseCommand):
         address = self.connection.address.display if self.connection else settings.MQTT_URL
         if state == mqtt_connection.CONNECTED:
             message, level = f"Listener connected to the MQTT broker {address}.", Level.INFO
+        elif detail == mqtt_connection.STOPPED:
+            message, level = f"Listener disconnected from the MQTT broker {address}: it is stopping.", Level.INFO
         else:
             message = f"Listener lost the MQTT broker {address}{f' ({detail})' if detail else ''}; reconnecting."
             level = Level.WARNING

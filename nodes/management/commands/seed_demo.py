@@ -1,7 +1,15 @@
-"""Create the demo testbed and account that `make run` prints."""
+"""Create the demo testbed and account that `make run` prints.
 
+The demo password is made once and kept in ``DATA_DIR/demo-password`` (readable
+by its owner only), so every `make run` prints the same login; a password you
+give the account yourself (admin, ``changepassword``) is kept, not reset.
+"""
+
+import os
 import secrets
+from pathlib import Path
 
+from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.core.management.base import BaseCommand
 from django.db import transaction
@@ -23,15 +31,18 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("--username", default="demo")
-        parser.add_argument("--password", help="Default: a new random password on every run.")
+        parser.add_argument(
+            "--password",
+            help="Set this password (and keep it for later runs). Default: the one kept in DATA_DIR, made on the "
+            "first run; an account whose password was changed keeps it.",
+        )
 
     @transaction.atomic
     def handle(self, *args, username, password, **options):
-        password = password or secrets.token_urlsafe(9)
-        user, _ = get_user_model().objects.get_or_create(username=username)
+        user, created = get_user_model().objects.get_or_create(username=username)
         # Staff, so the same account opens the Django admin.
         user.is_staff = user.is_superuser = True
-        user.set_password(password)
+        password = self.demo_password(user, created, password)
         user.save()
         testbed, created = Testbed.objects.get_or_create(
             slug="demo",
@@ -42,4 +53,45 @@ class Command(BaseCommand):
             if not Node.objects.filter(dev_eui=dev_eui).exists():
                 services.add_node(testbed=testbed, user=user, name=name, dev_eui=dev_eui, x=x, y=y, z=2.5)
         self.stdout.write(self.style.SUCCESS(f"Demo testbed '{testbed.slug}' {'created' if created else 'ready'}."))
-        self.stdout.write(f"Demo login: username {username!r}, password {password!r}")
+        if password is not None:
+            self.stdout.write(f"Demo login: username {username!r}, password {password!r}")
+        else:
+            self.stdout.write(
+                f"Demo login: username {username!r}, with the password you gave it "
+                f"(`manage.py seed_demo --password …` sets a new one)"
+            )
+
+    def demo_password(self, user, created: bool, given: str | None) -> str | None:
+        """Set the account's password as the docstring says; returns it, or None when the
+        account keeps a password its owner gave it (which we cannot print)."""
+        kept = kept_password()
+        if given:
+            password = keep_password(given)
+        elif kept and not created and user.check_password(kept):
+            return kept  # as it was
+        elif kept and not created and user.has_usable_password():
+            return None  # changed by its owner since
+        else:
+            password = kept or keep_password(secrets.token_urlsafe(9))
+        user.set_password(password)
+        return password
+
+
+def password_file() -> Path:
+    return Path(settings.DATA_DIR) / "demo-password"
+
+
+def kept_password() -> str | None:
+    try:
+        return password_file().read_text().strip() or None
+    except FileNotFoundError:
+        return None
+
+
+def keep_password(password: str) -> str:
+    path = password_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "w") as file:
+        file.write(password + "\n")
+    return password
