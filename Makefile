@@ -8,8 +8,14 @@ PORT ?= 8000
 .DEFAULT_GOAL := help
 .PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench clean
 
-help: ## Show this help
+help: ## Show this help, and the database the targets use
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk -F':.*?## ' '{printf "  \033[36m%-14s\033[0m %s\n", $$1, $$2}'
+	@echo
+	@if [ -n "$$DATABASE_URL" ]; then \
+		echo "Database: $$(printf '%s' "$$DATABASE_URL" | sed -E 's#(://[^:/@]*):[^@]*@#\1:***@#')  (from DATABASE_URL)"; \
+	else \
+		echo "Database: SQLite, $${VLP_DATA_DIR:-var}/vlp.sqlite3  (set DATABASE_URL=postgres://user:password@host/name for PostgreSQL)"; \
+	fi
 
 $(VENV)/.installed: requirements.txt
 	$(PYTHON) -m venv $(VENV)
