@@ -335,38 +335,55 @@ def test_the_pulse_train_model_leaves_a_sine_to_the_harmonics(monkeypatch):
     assert forced_off > 0.003 and forced_off > 2 * off  # the pulse fit, taken, reads it 0.4 % fast
 
 
-# A clipped profile recorded on hard seed 760934 (frame 183): a node of 1.9 periods
-# (2917 Hz, 80 % duty, 26.9 µs rows: 12.75 rows a period) read at twice its
-# frequency. The model fits both that period and twice it; moved by the fit, the
-# wrong reading landed on another node's frequency and named it.
-TWICE_READ = [
-    243.417, 245.143, 245.071, 245.438, 245.250, 72.375, 247.118, 246.500, 244.667, 247.111,
-    243.667, 246.389, 246.833, 245.375, 247.062, 246.938, 245.750, 247.429, 90.429, 248.583,
-]  # fmt: skip
+def hard_frame(seed: int, index: int):
+    """Frame ``index`` of the hard set ``seed`` (``render_dataset --preset hard --seed``),
+    decoded, with its camera, its nodes' lights and its ground truth by node name."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(index + 1)[index])
+    spec = sample_frame("hard", rng)
+    rendered = render_spec(spec, rng)
+    record = frame_record(spec, rendered, "frame" + rendered.extension)
+    gray = decode_image(rendered.encoded, "frame", gray=True)
+    camera, nodes = frame_inputs(record)
+    return gray, camera, nodes, {o["name"]: o for o in record["objects"]}
 
 
-def test_the_sensor_model_leaves_a_period_it_cannot_tell_from_twice_it(monkeypatch):
-    prof = np.array(TWICE_READ)
-    args = (prof, 6.4623, 2.6068, 72.375, 247.429, 9.4516, 12.880, 15866.0 / prof.size)
-    assert fingerprint._bloomed_period(*args) == 6.4623
-    monkeypatch.setattr(fingerprint, "BLOOM_FIT_MIN_HALF_RESIDUAL", 0.0)
-    assert abs(fingerprint._bloomed_period(*args) / 6.4623 - 1.0) > 0.005
+def detection_of(result, truth: dict):
+    """The detection whose centre lies on the node of ground truth ``truth``."""
+    (cx, cy), radius = truth["center"], truth["radius"]
+    (det,) = [d for d in result.detections if math.hypot(d.cx - cx, d.cy - cy) < 0.5 * radius]
+    return det
 
 
-# Recorded on hard seed 161880 (frame 378): a sine of 7786 Hz (5.211 rows a period,
-# 24.6 µs rows) only 1.5 times over full scale. Three harmonics still describe it
-# (period 5.216 rows, +0.09 %); the model's fit, not clearly better, is 1.3 % off.
-JUST_CLIPPED_SINE = [
-    129.444, 247.300, 253.091, 233.273, 117.364, 121.545, 235.909, 253.182, 251.455, 136.091, 99.500, 194.556, 245.875,
-]  # fmt: skip
+def test_a_node_read_at_twice_its_frequency_does_not_take_the_name_of_the_node_showing_it():
+    # Hard set 760934, frame 183: node-1 (PWM 2917 Hz, 80 %, 26.9 µs rows: 12.75 rows
+    # a period) is clipped and crossed by 1.9 periods, which read like twice its
+    # frequency (5.8 kHz), near node-6's 5691 Hz, also in the frame. The reading must
+    # not name node-1's disk node-6 (once, the bloom-aware fit moved the wrong reading
+    # onto node-6's frequency and named it). Whatever node-1 reads, node-6 keeps its name.
+    gray, camera, nodes, truth = hard_frame(760934, 183)
+    result = process_frame(gray, camera, nodes, get_detector("blob"))
+    node_1, node_6 = detection_of(result, truth["node-1"]), detection_of(result, truth["node-6"])
+    assert node_6.node == "node-6"
+    assert node_6.fingerprint.frequency_hz == pytest.approx(5691.0, rel=0.005)
+    assert node_1.node in (None, "node-1")
+    assert [d.node for d in result.detections].count("node-6") == 1
 
 
-def test_the_sensor_model_must_explain_the_profile_clearly_better_than_the_harmonics(monkeypatch):
-    prof = np.array(JUST_CLIPPED_SINE)
-    args = (prof, 5.2158, 2.4638, 99.5, 253.091, 5.7349, 8.0496, 289.77 / prof.size)
-    assert fingerprint._bloomed_period(*args) == 5.2158
+def test_the_sensor_model_must_explain_a_just_clipped_sine_clearly_better_than_the_harmonics(monkeypatch):
+    # Hard set 161880, frame 378: node-5, a sine of 7786 Hz (5.211 rows a period,
+    # 24.6 µs rows), is only 1.5 times over full scale. Three harmonics still describe
+    # its profile and read it within 0.2 %; the bloom-aware model's fit, not clearly
+    # better, reads it 1.3 % fast, and is left out.
+    gray, camera, nodes, truth = hard_frame(161880, 378)
+
+    def node_5_error() -> float:
+        det = detection_of(process_frame(gray, camera, nodes, get_detector("blob")), truth["node-5"])
+        assert det.node == "node-5"
+        return det.fingerprint.frequency_hz / truth["node-5"]["fingerprint"]["frequency_hz"] - 1.0
+
+    assert abs(node_5_error()) < 0.003
     monkeypatch.setattr(fingerprint, "BLOOM_FIT_MAX_RESIDUAL_SHARE", math.inf)
-    assert abs(fingerprint._bloomed_period(*args) / 5.2111 - 1.0) > 0.01
+    assert abs(node_5_error()) > 0.01
 
 
 # Recorded on hard seed 612002 (frame 375): a PWM of 4116 Hz (7.796 rows a period,
@@ -534,13 +551,8 @@ def test_a_hard_frame_s_clipped_node_is_read_within_1_percent_with_its_halo(monk
     # Hard set 404344, frame 1500 (1 280 × 720, JPEG 75): node-4, 3.2 times over full
     # scale, 3.45 periods across; the chord alone reads it 1.06 % slow, and with its
     # halo's reading (5.6 % of its light, 6 DN of swing) 0.46 % slow.
-    rng = np.random.default_rng(np.random.SeedSequence(404344).spawn(1501)[1500])
-    spec = sample_frame("hard", rng)
-    rendered = render_spec(spec, rng)
-    record = frame_record(spec, rendered, "frame" + rendered.extension)
-    gray = decode_image(rendered.encoded, "frame", gray=True)
-    camera, nodes = frame_inputs(record)
-    truth = next(o["fingerprint"]["frequency_hz"] for o in record["objects"] if o["name"] == "node-4")
+    gray, camera, nodes, objects = hard_frame(404344, 1500)
+    truth = objects["node-4"]["fingerprint"]["frequency_hz"]
 
     def node_4_error() -> float:
         result = process_frame(gray, camera, nodes, get_detector("blob"))
