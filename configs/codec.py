@@ -1,6 +1,6 @@
 """Wire protocol v1: the payload bytes between the platform and the node firmware.
 
-DESIGN.md, "Wire protocol v1", is the contract; ``wire_vectors_v1.json`` beside
+``docs/wire-protocol.md`` describes the contract; ``wire_vectors_v1.json`` beside
 this module holds golden examples that this codec and the firmware's parser
 both pass. All integers are big-endian. Every malformed input raises
 ``PayloadError`` with a ``code`` that matches the node's report result

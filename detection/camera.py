@@ -1,4 +1,4 @@
-"""The upward camera of DESIGN.md ("Camera model").
+"""The upward camera (docs/camera-model.md).
 
 A ceiling point ``(X, Y)`` seen from a camera at ``(x, y)`` with yaw ``θ``, focal
 length ``f`` pixels, principal point ``(cx, cy)`` and the ceiling ``h`` metres above
@@ -75,14 +75,14 @@ def wrap_angle(angle: float) -> float:
 
 
 def pixels_per_metre(camera: Camera) -> float:
-    """Pixels a metre of ceiling offset spans: ``f / h`` (DESIGN.md's camera model)."""
+    """Pixels a metre of ceiling offset spans: ``f / h`` (docs/camera-model.md)."""
     if not camera.can_localise:
         raise ValueError("the camera needs focal_px, height_m and a principal point")
     return float(camera.focal_px) / float(camera.height_m)
 
 
 def project(camera: Camera, pose: Pose, X, Y) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates (u, v) of ceiling points (X, Y) — DESIGN.md's formula."""
+    """Pixel coordinates (u, v) of ceiling points (X, Y) — the camera model's formula."""
     k = pixels_per_metre(camera)
     dx = np.asarray(X, dtype=float) - pose.x
     dy = np.asarray(Y, dtype=float) - pose.y

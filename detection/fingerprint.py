@@ -1,7 +1,7 @@
 """Read a node's fingerprint from the rolling-shutter stripes across its disk.
 
 Rows are exposed one after another, so a light blinking at ``F`` Hz paints
-horizontal stripes with a period of ``1e6 / (F · row_time_us)`` rows (DESIGN.md).
+horizontal stripes with a period of ``1e6 / (F · row_time_us)`` rows (docs/camera-model.md).
 For one detected node we average the central part of each row into a *row
 profile*, then:
 

@@ -1,6 +1,6 @@
 """The camera's pose from identified nodes of known ceiling position.
 
-With the camera model of DESIGN.md a pixel offset from the principal point, times
+With the camera model (docs/camera-model.md) a pixel offset from the principal point, times
 ``h/f``, is the node's ceiling offset rotated by ``−yaw`` — so the pose is the
 rigid 2-D transform (rotation + translation, the scale is known) that maps those
 offsets onto the nodes' positions: a closed-form Procrustes/Kabsch fit. With

@@ -4,7 +4,7 @@ Why compiled: a frame holds a handful of identified nodes, and scoring every
 pair's pose, refitting on the agreeing nodes and measuring the reprojection
 error was some forty NumPy calls on arrays of a few elements: 0.2-0.4 ms a frame
 that localises, against a few microseconds of arithmetic. The maths is that of
-DESIGN.md's camera model (:mod:`detection.camera`): a node's pixel offset from the
+the camera model (docs/camera-model.md, :mod:`detection.camera`): a node's pixel offset from the
 principal point, times ``h/f``, is its ceiling offset from the camera turned by
 ``−yaw``. ``cache=True`` keeps the compiled code on disk.
 """

@@ -1,4 +1,4 @@
-"""A client for the robot HTTP protocol of DESIGN.md.
+"""A client for the robot HTTP protocol (docs/robot-protocol.md).
 
 ``GET /camera/frame`` → PNG or JPEG with ``X-Row-Time-Us``, ``X-Exposure-Us``,
 ``X-Focal-Px``; ``GET``/``PUT /camera/settings`` ``{exposure_us, gain, width,

@@ -3,7 +3,7 @@
 The physics, in the order light meets the sensor:
 
 1. each source (node, fixture, reflection) has a shape on the ceiling, projected
-   with the camera model of DESIGN.md, and a waveform in time;
+   with the camera model of docs/camera-model.md, and a waveform in time;
 2. the lens blurs the shapes (a small PSF) and scatters a little of every source's
    light into a wide halo around it (veiling glare); both reach a pixel while *its*
    row is exposing, so halos carry the same stripes as the node;

@@ -62,5 +62,5 @@ def row_means(wave: Waveform, rows: np.ndarray, t0_s: float, row_time_us: float,
 
 
 def stripe_period_rows(frequency_hz: float, row_time_us: float) -> float:
-    """DESIGN.md: a node blinking at F Hz paints stripes every 1e6 / (F · row_time_us) rows."""
+    """docs/camera-model.md: a node blinking at F Hz paints stripes every 1e6 / (F · row_time_us) rows."""
     return 1e6 / (frequency_hz * row_time_us)

@@ -91,7 +91,7 @@ def test_every_pair_s_pose_at_once_is_the_rigid_fit_of_that_pair():
     for k, (i, j) in enumerate(itertools.combinations(range(5), 2)):
         pose = rigid_fit(offsets[[i, j]], world[[i, j]])
         assert np.allclose([x[k], y[k], yaw[k]], [pose.x, pose.y, pose.yaw])
-        # The kernel's reprojection error is the camera model's (DESIGN.md).
+        # The kernel's reprojection error is the camera model's (docs/camera-model.md).
         u, v = project(CAM, pose, world[:, 0], world[:, 1])
         errors = reprojection_errors(pose.x, pose.y, pose.yaw, world, pixels, CAM.cx, CAM.cy, scale)
         assert np.allclose(errors, np.hypot(u - pixels[:, 0], v - pixels[:, 1]))

@@ -1,5 +1,5 @@
 /*
- * VLP wire protocol v1 codec (DESIGN.md, "Wire protocol v1").
+ * VLP wire protocol v1 codec (docs/wire-protocol.md).
  *
  * Pure functions over caller-owned buffers: no globals, no allocation, no
  * vendor header. Every length and range is checked before a byte is read,
