@@ -5,7 +5,8 @@ The B-L072Z-LRWAN1 runs its timers from a 32 MHz clock: a PWM of ``f`` Hz is a
 ``32 MHz / (prescaler · period)``; a sine is 32 samples a period from a timer-driven
 DAC. That achieved frequency, in mHz, is what the node reports on fPort 2. A payload
 it cannot use (bad length, unknown modulation, out of range) is answered with the
-matching result code, and the node keeps its previous light (docs/wire-protocol.md). The firmware's host library will replace this class.
+matching result code, and the node keeps its previous light (docs/wire-protocol.md).
+The firmware's host library will replace this class.
 """
 
 from __future__ import annotations
