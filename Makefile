@@ -39,6 +39,9 @@ demo: migrate ## Create the demo testbed and print the demo login
 
 run: demo ## Run the whole platform (web, worker, listener, embedded brokers, virtual network server)
 	@echo "Serving the platform at http://$(HOST):$(PORT)  (API docs: /api/docs/, admin: /admin/)"
+	@if [ "$(HOST)" = "0.0.0.0" ]; then \
+		echo "From the LAN: http://$$(hostname -I 2>/dev/null | cut -d' ' -f1):$(PORT)/ once that address is in ALLOWED_HOSTS (now: $${ALLOWED_HOSTS:-127.0.0.1,localhost,[::1]}; README, Set-up)"; \
+	fi
 	$(PY) manage.py run_platform --host $(HOST) --port $(PORT)
 
 test: lint test-python test-firmware ## Run every test: lint, Python (on $$DATABASE_URL or SQLite), then the firmware checks
