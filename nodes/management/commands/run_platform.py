@@ -28,6 +28,7 @@ import time
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 from honcho.manager import KILL_WAIT, SIGNALS, Manager
+from honcho.printer import Message
 
 from nodes.models import Node, Testbed
 from nodes.network_servers import NetworkServerError, get_network_server
@@ -175,6 +176,16 @@ class StagedManager(Manager):
     # --- the loop
 
     def loop(self):
+        try:
+            self._loop()
+        except BaseException:
+            # Never leave the processes running behind us (their supervisors are not daemons,
+            # so Python's exit would wait for them): stop them in order, then re-raise.
+            self.terminate()
+            self._wait_stopped()
+            raise
+
+    def _loop(self):
         def on_signal(signum, _frame):
             self._system_print(f"{SIGNALS[signum]['name']} received: stopping\n")
             self.stopped_on_request = True
@@ -188,6 +199,9 @@ class StagedManager(Manager):
             self._start_processes([name for name in self._processes if name not in self.brokers])
         else:
             self.terminate()
+        self._wait_stopped()
+
+    def _wait_stopped(self) -> None:
         while not self._all_stopped_or_unstarted():
             self._pump(0.1)
             if not self._terminating and self._any_stopped():
@@ -226,7 +240,7 @@ class StagedManager(Manager):
                 return
             timeout = 0.0
             if msg.type == "line":
-                self._printer.write(msg)
+                self._write(msg)
             elif msg.type == "start":
                 self._processes[msg.name]["pid"] = msg.data["pid"]
                 self._system_print(f"{msg.name} started (pid={msg.data['pid']})\n")
@@ -235,6 +249,19 @@ class StagedManager(Manager):
                 self._system_print(f"{msg.name} stopped (rc={msg.data['returncode']})\n")
                 if self.returncode is None:
                     self.returncode = msg.data["returncode"]
+
+    def _write(self, msg) -> None:
+        # A terminal or pipe that went away (`make run | tee`, and tee got the Ctrl-C) must
+        # not stop the supervisor halfway: the processes are still stopped in order.
+        if self._printer is None:
+            return
+        try:
+            self._printer.write(msg)
+        except OSError:
+            self._printer = None
+
+    def _system_print(self, data):
+        self._write(Message(type="line", data=data, time=self._clock.now(), name="system", colour=None))
 
     # --- stopping in order
 

@@ -2,7 +2,8 @@
 
 The demo password is made once and kept in ``DATA_DIR/demo-password`` (readable
 by its owner only), so every `make run` prints the same login; a password you
-give the account yourself (admin, ``changepassword``) is kept, not reset.
+give the account yourself (admin, ``changepassword``, ``seed_demo --password``)
+is kept, not reset, and not printed again.
 """
 
 import os
@@ -33,8 +34,8 @@ class Command(BaseCommand):
         parser.add_argument("--username", default="demo")
         parser.add_argument(
             "--password",
-            help="Set this password (and keep it for later runs). Default: the one kept in DATA_DIR, made on the "
-            "first run; an account whose password was changed keeps it.",
+            help="Set this password (later runs keep it, without printing it). Default: the one kept in DATA_DIR, "
+            "made on the first run; an account whose password was changed keeps it.",
         )
 
     @transaction.atomic
@@ -66,7 +67,9 @@ class Command(BaseCommand):
         account keeps a password its owner gave it (which we cannot print)."""
         kept = kept_password()
         if given:
-            password = keep_password(given)
+            # Not written to DATA_DIR: from now on the account keeps a password its owner gave it.
+            # (Tests call seed_demo --password; they must not touch a developer's var/.)
+            password = given
         elif kept and not created and user.check_password(kept):
             return kept  # as it was
         elif kept and not created and user.has_usable_password():
