@@ -1,6 +1,6 @@
 from django.contrib import admin
 from django.core.exceptions import PermissionDenied
-from django.http import FileResponse, Http404
+from django.http import Http404, HttpResponse
 from django.urls import path, reverse
 from django.utils.html import format_html
 
@@ -53,13 +53,16 @@ class CaptureAdmin(admin.ModelAdmin):
         stored = getattr(capture, kind)
         if not stored:
             raise Http404("This capture has no such image.")
-        handle = stored.open("rb")
-        head = handle.read(8)
-        handle.seek(0)
-        content_type = next((t for magic, t in _IMAGE_TYPES.items() if head.startswith(magic)), None)
+        # Read whole (a frame is a few MB at most): a streamed file makes the ASGI handler
+        # warn that it consumes a synchronous iterator.
+        with stored.open("rb") as handle:
+            data = handle.read()
+        content_type = next((t for magic, t in _IMAGE_TYPES.items() if data.startswith(magic)), None)
         if content_type is None:  # not an image we wrote or accepted: a download, never rendered
-            return FileResponse(handle, as_attachment=True, content_type="application/octet-stream")
-        return FileResponse(handle, content_type=content_type)
+            response = HttpResponse(data, content_type="application/octet-stream")
+            response["Content-Disposition"] = f'attachment; filename="capture-{capture.pk}-{kind}"'
+            return response
+        return HttpResponse(data, content_type=content_type)
 
     def _image_link(self, capture, kind):
         if not getattr(capture, kind):

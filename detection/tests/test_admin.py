@@ -33,7 +33,7 @@ def test_the_capture_page_links_its_frame_to_an_admin_view_that_serves_it(client
     assert f'href="{url}"' in page
     response = client.get(url)
     assert response.status_code == 200 and response["Content-Type"] == "image/png"
-    image = cv2.imdecode(np.frombuffer(b"".join(response.streaming_content), np.uint8), cv2.IMREAD_GRAYSCALE)
+    image = cv2.imdecode(np.frombuffer(response.content, np.uint8), cv2.IMREAD_GRAYSCALE)
     assert image.shape == (6, 8) and image[0, 0] == 200
 
 
