@@ -9,29 +9,28 @@ anything that still slips through from running script.
 
 from __future__ import annotations
 
-from django.http import FileResponse
+from django.http import HttpResponse
+from django.utils.http import content_disposition_header
 
 from detection.imageio import sniff_image_type
 
-SNIFF_BYTES = 16
 NOT_AN_IMAGE = "application/octet-stream"
 
 
-def stored_image_response(stored, download_name: str) -> FileResponse:
-    """A response for a stored image file (a ``FieldFile``), typed by its content.
+def stored_image_response(stored, download_name: str) -> HttpResponse:
+    """A response for a stored image file (a ``FieldFile``), typed by its content; for the
+    API and the admin alike.
 
-    ``download_name`` is ours (no extension): the extension is added from the type.
+    ``download_name`` is ours (no extension): the extension is added from the type. The
+    file is read whole (a frame is at most the upload limit): a streamed file makes the
+    ASGI handler warn that it consumes a synchronous iterator.
     """
-    handle = stored.open("rb")
-    kind = sniff_image_type(handle.read(SNIFF_BYTES))
-    handle.seek(0)
+    with stored.open("rb") as handle:
+        data = handle.read()
+    kind = sniff_image_type(data)
     media_type, extension = kind if kind else (NOT_AN_IMAGE, "bin")
-    response = FileResponse(
-        handle,
-        content_type=media_type,
-        as_attachment=kind is None,
-        filename=f"{download_name}.{extension}",
-    )
+    response = HttpResponse(data, content_type=media_type)
+    response["Content-Disposition"] = content_disposition_header(kind is None, f"{download_name}.{extension}")
     response["X-Content-Type-Options"] = "nosniff"
     response["Content-Security-Policy"] = "default-src 'none'; sandbox"
     return response

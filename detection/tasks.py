@@ -1,4 +1,9 @@
-"""Celery tasks of the detection app: thin, by primary key, idempotent."""
+"""Celery tasks of the detection app: thin, by primary key, idempotent.
+
+They call ``detection.services``; the services reach them only through
+``detection.signals``, whose receivers (``detection/apps.py``) enqueue them, so
+the imports run one way: tasks → services.
+"""
 
 import threading
 

@@ -48,7 +48,7 @@ def test_an_html_named_png_is_kept_under_our_name_and_served_as_png(client_for, 
     assert served["X-Content-Type-Options"] == "nosniff"
     assert served["Content-Disposition"] == f'inline; filename="capture-{capture.pk}-frame.png"'
     assert "sandbox" in served["Content-Security-Policy"]
-    assert SCRIPT in b"".join(served.streaming_content)  # the bytes are kept as sent, only typed right
+    assert SCRIPT in served.content  # the bytes are kept as sent, only typed right
 
 
 def test_a_frame_stored_under_an_html_name_is_still_served_as_its_image_type(client_for, users, testbed, media):

@@ -179,7 +179,8 @@ def test_a_token_request_reads_the_token_and_its_user_in_one_query(client, users
     from rest_framework.authtoken.models import Token
 
     token = Token.objects.create(user=users["viewer"])
-    with django_assert_num_queries(1):  # the token with its user, joined
+    # The token with its user, joined; then the broker endpoint's "member of a testbed" check.
+    with django_assert_num_queries(2):
         response = client.get("/api/v1/broker/", HTTP_AUTHORIZATION=f"Token {token.key}")
     assert response.status_code == 200
 
