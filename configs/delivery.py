@@ -39,11 +39,10 @@ from configs.choices import PENDING_STATES, State
 from configs.models import Configuration, NodeConfiguration
 from nodes.models import Node, Testbed
 from nodes.network_servers import NetworkServerError, get_network_server
-from vlp_site.joined_rows import JoinedRows
 from vlp_site.mqtt import BrokerUnavailable, get_connection
 from vlp_site.trace.choices import Level
 from vlp_site.trace.push import overlapped
-from vlp_site.trace.services import Event, emit, emit_if_changed
+from vlp_site.trace.services import Event, emit, emit_if_changed, sql_name
 
 logger = logging.getLogger("vlp.delivery")
 
@@ -66,13 +65,9 @@ class Attempt:
     detail: str = ""
 
 
-# The row with what its downlink needs (node, testbed), by SQL compiled once: this
-# runs for every downlink, on the way from the API's POST to the broker.
-_ROW_WITH_NODE = JoinedRows(NodeConfiguration, "node", "testbed")
-
-
 def _load(pk: int) -> NodeConfiguration | None:
-    return _ROW_WITH_NODE.get(pk)
+    """The row with what its downlink needs (its node and testbed), in one query."""
+    return NodeConfiguration.objects.select_related("node__testbed").filter(pk=pk).first()
 
 
 def _data(row: NodeConfiguration, state: str, **extra) -> dict:
@@ -131,23 +126,38 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
     return _publish_failed(row, now, refused)
 
 
-# The claim in SQL, as the ORM would write ``filter(pk=…, state=queued,
-# expected_send_at=…).update(…)``: it goes with its trace event in one statement.
-_CLAIM_SQL = (
-    "UPDATE configs_nodeconfiguration SET state = %s, published_at = %s, reason = '' "
-    "WHERE id = %s AND state = %s AND expected_send_at {slot} RETURNING id"
-)
+def _claim_sql() -> str:
+    """The claim in SQL, as the ORM would write ``filter(pk=…, state=queued,
+    expected_send_at=…).update(…)``: it goes with its trace event in one statement
+    (``emit_if_changed``). The names come from the model's ``_meta``."""
+    meta = NodeConfiguration._meta
+
+    def column(name: str) -> str:
+        return sql_name(meta.get_field(name).column)
+
+    return (
+        f"UPDATE {sql_name(meta.db_table)} SET {column('state')} = %s, {column('published_at')} = %s, "
+        f"{column('reason')} = '' WHERE {sql_name(meta.pk.column)} = %s AND {column('state')} = %s "
+        f"AND {column('expected_send_at')} {{slot}} RETURNING {sql_name(meta.pk.column)}"
+    )
+
+
+_CLAIM_SQL = _claim_sql()
 
 
 def _claim(row: NodeConfiguration, now: dt.datetime) -> bool:
     """Mark a queued row published, with its trace event, unless another run did first."""
-    adapt = database.ops.adapt_datetimefield_value
-    params = [State.PUBLISHED.value, adapt(now), row.pk, State.QUEUED.value]
+    meta = NodeConfiguration._meta
+
+    def prepared(name: str, value):
+        return meta.get_field(name).get_db_prep_value(value, database)
+
+    params = [State.PUBLISHED.value, prepared("published_at", now), row.pk, State.QUEUED.value]
     if row.expected_send_at is None:
         change = _CLAIM_SQL.format(slot="IS NULL")
     else:
         change = _CLAIM_SQL.format(slot="= %s")
-        params.append(adapt(row.expected_send_at))
+        params.append(prepared("expected_send_at", row.expected_send_at))
     event = Event(
         "delivery.published",
         f"{row.describe_light()} for {_who(row)} published to the network server.",

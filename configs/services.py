@@ -23,7 +23,6 @@ from configs import codec, delivery, pacing, tasks
 from configs.choices import PARAMETERS, PENDING_STATES, Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration, describe, light_from_parameters
 from nodes.models import Node, Testbed
-from vlp_site.inserted_rows import InsertedRows
 from vlp_site.trace.services import Event, emit_many
 
 
@@ -199,11 +198,6 @@ def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightC
             owner[key] = f"{node.name} ({node.dev_eui}) in this request"
 
 
-# The configuration's rows by INSERTs compiled once: they run under the testbed's lock.
-_CONFIGURATIONS = InsertedRows(Configuration)
-_NODE_ROWS = InsertedRows(NodeConfiguration)
-
-
 def create_configuration(
     *,
     testbed: Testbed,
@@ -254,19 +248,15 @@ def create_configuration(
         if not allow_duplicates:
             _check_fingerprints(testbed, [(node, light) for node, light, _ in planned], errors)
             errors.raise_if_any()
-        (configuration,) = _CONFIGURATIONS.insert(
-            [
-                Configuration(
-                    testbed=testbed,
-                    created_by=user if getattr(user, "is_authenticated", False) else None,
-                    modulation=modulation,
-                    step=step,
-                    node_order=[node.dev_eui for node in nodes],
-                    allow_duplicates=allow_duplicates,
-                    note=note,
-                    **{key: value for key, value in base.items() if key in PARAMETERS[Modulation(modulation)]},
-                )
-            ]
+        configuration = Configuration.objects.create(
+            testbed=testbed,
+            created_by=user if getattr(user, "is_authenticated", False) else None,
+            modulation=modulation,
+            step=step,
+            node_order=[node.dev_eui for node in nodes],
+            allow_duplicates=allow_duplicates,
+            note=note,
+            **{key: value for key, value in base.items() if key in PARAMETERS[Modulation(modulation)]},
         )
         payloads = [codec.encode_light(light) for _, light, _ in planned]
         try:
@@ -274,7 +264,7 @@ def create_configuration(
         except ValueError as exc:  # a payload too long for the data rate, or a data rate the region lacks
             errors.add("nodes", f"Cannot send to testbed {testbed.slug}: {exc}.")
             errors.raise_if_any()
-        rows = _NODE_ROWS.insert(
+        rows = NodeConfiguration.objects.bulk_create(
             NodeConfiguration(
                 configuration=configuration,
                 node=node,

@@ -12,7 +12,6 @@ from django.db.models import F, QuerySet, Value
 
 from nodes.choices import Role
 from nodes.models import Membership, Testbed
-from vlp_site.joined_rows import JoinedRows
 
 
 def visible_testbeds(user) -> QuerySet[Testbed]:
@@ -40,26 +39,10 @@ def visible_testbeds_with_role(user) -> QuerySet[Testbed]:
     return testbeds.annotate(role_user_id=Value(user.pk), user_role=role)
 
 
-_TESTBED = JoinedRows(Testbed)
-_MEMBERSHIP_WITH_TESTBED = JoinedRows(Membership, "testbed")
-
-
 def visible_testbed_with_role(user, slug: str) -> Testbed | None:
     """``visible_testbeds_with_role(user).get(slug=slug)``, or None where that finds
-    nothing: the same rule (staff see every testbed, members theirs), by SQL compiled
-    once. Every configuration POST starts with this lookup, and building the annotated
-    queryset cost the ORM several times the query.
-    """
-    if not getattr(user, "is_authenticated", False):
-        return None
-    if user.is_staff:
-        testbed, role = _TESTBED.get_by(slug=slug), Role.MANAGER
-    else:
-        membership = _MEMBERSHIP_WITH_TESTBED.get_by(user_id=user.pk, testbed__slug=slug)
-        testbed, role = (membership.testbed, membership.role) if membership else (None, None)
-    if testbed is not None:  # what the queryset's annotations carry, for role_in
-        testbed.role_user_id, testbed.user_role = user.pk, role
-    return testbed
+    nothing: one query, and ``role_in`` then needs none."""
+    return visible_testbeds_with_role(user).filter(slug=slug).first()
 
 
 def testbeds_with_role(user, role: str) -> QuerySet[Testbed]:

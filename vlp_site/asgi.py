@@ -2,15 +2,11 @@
 
 import os
 
-import django
+from django.core.asgi import get_asgi_application
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "vlp_site.settings")
-# Django must be set up before anything imports models.
-django.setup(set_prefix=False)
-
-from vlp_site.asgi_handler import SyncChainASGIHandler  # noqa: E402
-
-django_asgi_app = SyncChainASGIHandler()
+# Django must be set up (get_asgi_application does it) before anything imports models.
+django_asgi_app = get_asgi_application()
 
 from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402

@@ -13,9 +13,9 @@ from channels.middleware import BaseMiddleware
 
 @database_sync_to_async
 def _user_for_token(key: str):
-    from vlp_site.authentication import token_with_user
+    from rest_framework.authtoken.models import Token
 
-    token = token_with_user(key)
+    token = Token.objects.select_related("user").filter(key=key).first()
     if token is None or not token.user.is_active:
         return None
     return token.user

@@ -6,10 +6,9 @@ from configs.choices import Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration
 from configs.pacing import expected_completion
 from nodes.api.serializers import EUISerializerField, VisibleTestbedField
-from vlp_site.serializer_fields import FieldsBuiltOnce
 
 
-class NodeConfigurationSerializer(FieldsBuiltOnce, serializers.ModelSerializer):
+class NodeConfigurationSerializer(serializers.ModelSerializer):
     """One node's share of a configuration and where its delivery stands."""
 
     dev_eui = serializers.CharField(source="node.dev_eui", read_only=True)
@@ -57,7 +56,7 @@ class NodeConfigurationSerializer(FieldsBuiltOnce, serializers.ModelSerializer):
         return bytes(obj.payload).hex()
 
 
-class ConfigurationSerializer(FieldsBuiltOnce, serializers.ModelSerializer):
+class ConfigurationSerializer(serializers.ModelSerializer):
     testbed = serializers.SlugRelatedField(slug_field="slug", read_only=True)
     created_by = serializers.SlugRelatedField(slug_field="username", read_only=True)
     node_configurations = NodeConfigurationSerializer(source="node_rows", many=True, read_only=True)

@@ -23,10 +23,6 @@ from nodes.api.permissions import TestbedRolePermission
 from nodes.choices import Role
 from nodes.eui import normalize_eui
 from nodes.models import Node
-from vlp_site.joined_rows import JoinedRows
-
-# The named nodes by SQL compiled once: every configuration POST reads them.
-_NODES = JoinedRows(Node)
 
 
 class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSet):
@@ -56,7 +52,7 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
         if not has_role(request.user, testbed, self.write_role):
             raise PermissionDenied("Only the testbed's operators and managers configure lights.")
         dev_euis = data.pop("nodes")
-        found = {node.dev_eui: node for node in _NODES.filter_in("dev_eui", dev_euis)}
+        found = {node.dev_eui: node for node in Node.objects.filter(dev_eui__in=dev_euis)}
         # A node of a testbed the user cannot see is reported as absent, not as foreign.
         missing = [eui for eui in dev_euis if eui not in found or not _visible(found[eui], request.user, testbed)]
         if missing:

@@ -45,9 +45,9 @@ class VisibleTestbedField(serializers.SlugRelatedField):
     def to_internal_value(self, data):
         if not self.with_role:
             return super().to_internal_value(data)
-        # The queryset's answer by the lookup compiled once (a write's hot path); a slug
-        # is text (a number is taken as its digits, as the ORM takes it) and has no NUL,
-        # which PostgreSQL would refuse with an error instead of finding nothing.
+        # The testbed with the user's role in one query (the write checks the role next).
+        # A slug is text (a number is taken as its digits, as the ORM takes it) and has no
+        # NUL, which PostgreSQL would refuse with an error instead of finding nothing.
         if isinstance(data, bool) or not isinstance(data, str | int):
             self.fail("invalid")
         testbed = None if "\x00" in str(data) else visible_testbed_with_role(self.context["request"].user, str(data))

@@ -35,7 +35,7 @@ def test_testbeds_the_user_is_not_a_member_of_stay_invisible(testbed, other_test
 
 
 @pytest.mark.parametrize("who", ["viewer", "operator", "manager", "outsider", "staff", "anonymous"])
-def test_the_compiled_lookup_answers_what_the_queryset_answers(testbed, other_testbed, users, who):
+def test_the_one_testbed_lookup_answers_what_the_queryset_answers(testbed, other_testbed, users, who):
     user = users[who]
     if who == "outsider":  # a member of the other testbed only
         Membership.objects.create(user=user, testbed=other_testbed, role=Role.OPERATOR)

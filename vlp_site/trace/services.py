@@ -12,7 +12,6 @@ from channels.layers import get_channel_layer
 from django.db import connection, transaction
 from django.utils import timezone
 
-from vlp_site.inserted_rows import InsertedRows
 from vlp_site.trace.choices import Level
 from vlp_site.trace.models import TraceEvent
 from vlp_site.trace.push import group_send
@@ -73,9 +72,6 @@ class Event:
     data: dict[str, Any] | None = None
 
 
-_TRACE_EVENTS = InsertedRows(TraceEvent)
-
-
 def emit_many(testbed, events: Sequence[Event], *, actor=None) -> list[TraceEvent]:
     """``emit`` for several events of one testbed: one INSERT and one push, in the given order."""
     if actor is not None and not getattr(actor, "is_authenticated", False):
@@ -84,20 +80,34 @@ def emit_many(testbed, events: Sequence[Event], *, actor=None) -> list[TraceEven
         TraceEvent(testbed=testbed, kind=e.kind, message=e.message, level=e.level, data=e.data or {}, actor=actor)
         for e in events
     ]
-    # One INSERT … RETURNING compiled once (bulk_create's, without its compiling): the
-    # keys on PostgreSQL and SQLite alike, and no save() signals, which nothing listens to.
-    rows = _TRACE_EVENTS.insert(rows)
+    # One INSERT … RETURNING: the keys on PostgreSQL and SQLite alike; no save() signals,
+    # which nothing listens to.
+    rows = TraceEvent.objects.bulk_create(rows)
     _announce(testbed, rows)
     return rows
 
 
-# A change and its event as one statement: the change's RETURNING row, if any, feeds
-# the event's INSERT (a data-modifying CTE, PostgreSQL only).
-_EMIT_IF_CHANGED_SQL = """
-WITH changed AS ({change}){relaxed}
-INSERT INTO trace_traceevent (testbed_id, time, level, kind, message, data, actor_id)
-SELECT %s, %s, %s, %s, %s, %s, NULL FROM changed{relaxed_join} RETURNING id
-"""
+def sql_name(name: str) -> str:
+    """A table or column name quoted for SQL (standard double quotes: PostgreSQL and SQLite)."""
+    return '"' + name.replace('"', '""') + '"'
+
+
+def _emit_if_changed_sql() -> str:
+    """A change and its event as one statement: the change's RETURNING row, if any, feeds
+    the event's INSERT (a data-modifying CTE, PostgreSQL only). The names come from the
+    model's ``_meta``."""
+    meta = TraceEvent._meta
+    names = ("testbed", "time", "level", "kind", "message", "data", "actor")
+    columns = ", ".join(sql_name(meta.get_field(name).column) for name in names)
+    return (
+        "WITH changed AS ({change}){relaxed}\n"
+        f"INSERT INTO {sql_name(meta.db_table)} ({columns})\n"
+        "SELECT %s, %s, %s, %s, %s, %s, NULL FROM changed{relaxed_join} "
+        f"RETURNING {sql_name(meta.pk.column)}"
+    )
+
+
+_EMIT_IF_CHANGED_SQL = _emit_if_changed_sql()
 # Commits the statement's own transaction without waiting for its WAL to reach the
 # disk (about 1 ms here). Joined to the change's row: a CTE nothing reads never runs.
 _RELAXED_CTE = ", relaxed AS (SELECT set_config('synchronous_commit', 'off', true))"
@@ -112,8 +122,8 @@ def emit_if_changed(
     For a conditional state change on a latency path (the delivery task's claim). On
     PostgreSQL the change and its event are one statement, atomic without a
     transaction block: one round trip instead of four (begin, update, insert,
-    commit). Elsewhere they run in a transaction. ``params`` must be adapted for the
-    database (``connection.ops.adapt_datetimefield_value`` for times).
+    commit). Elsewhere they run in a transaction. ``params`` must be prepared for the
+    database (``field.get_db_prep_value(value, connection)`` for times).
 
     ``durable=False`` is for a change whose loss in a crash of the database is
     harmless because it is done again (the claim: the row is queued again and its
@@ -138,7 +148,9 @@ def emit_if_changed(
         level=event.level,
         data=event.data or {},
     )
-    data = TraceEvent._meta.get_field("data").get_db_prep_save(row.data, connection)
+    meta = TraceEvent._meta
+    data = meta.get_field("data").get_db_prep_save(row.data, connection)
+    time = meta.get_field("time").get_db_prep_save(row.time, connection)
     relaxed = not durable and not connection.in_atomic_block
     sql = _EMIT_IF_CHANGED_SQL.format(
         change=change, relaxed=_RELAXED_CTE if relaxed else "", relaxed_join=", relaxed" if relaxed else ""
@@ -146,7 +158,7 @@ def emit_if_changed(
     with connection.cursor() as cursor:
         cursor.execute(
             sql,
-            [*params, testbed.pk, row.time, row.level, row.kind, row.message, data],
+            [*params, testbed.pk, time, row.level, row.kind, row.message, data],
         )
         inserted = cursor.fetchone()
     if inserted is None:

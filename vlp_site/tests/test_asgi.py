@@ -1,15 +1,15 @@
-"""The HTTP side of the ASGI application: the middleware as one synchronous chain."""
+"""The HTTP side of the ASGI application: Django's ASGIHandler with the whole middleware stack."""
 
 import json
 
 import pytest
-from asgiref.sync import iscoroutinefunction, sync_to_async
+from asgiref.sync import sync_to_async
 from channels.testing import HttpCommunicator
 from django.contrib.auth import get_user_model
 from django.db import connections
 from rest_framework.authtoken.models import Token
 
-from vlp_site.asgi import application, django_asgi_app
+from vlp_site.asgi import application
 
 pytestmark = pytest.mark.django_db(transaction=True)
 HOST = [(b"host", b"127.0.0.1")]
@@ -21,13 +21,8 @@ async def _close_worker_thread_connections():
     await sync_to_async(connections.close_all)()
 
 
-def test_the_chain_is_synchronous():
-    # Django's own handler builds a coroutine chain, with a thread hop per middleware call.
-    assert not iscoroutinefunction(django_asgi_app._middleware_chain)
-
-
 async def test_a_request_passes_every_middleware():
-    response = await HttpCommunicator(application, "GET", "/api/v1/broker/", headers=HOST).get_response()
+    response = await HttpCommunicator(application, "GET", "/api/v1/broker/", headers=HOST).get_response(timeout=10)
     headers = {name.lower(): value for name, value in response["headers"]}
     assert response["status"] == 401  # DRF answered: no credentials
     assert headers[b"x-frame-options"] == b"DENY"  # XFrameOptionsMiddleware
@@ -43,6 +38,6 @@ async def test_a_token_post_reaches_the_view():
         "/api/v1/configurations/",
         body=json.dumps({"testbed": "nowhere", "modulation": "off", "nodes": ["0011223344556677"]}).encode(),
         headers=[*HOST, (b"authorization", f"Token {token.key}".encode()), (b"content-type", b"application/json")],
-    ).get_response()
+    ).get_response(timeout=10)
     assert response["status"] == 400
     assert "testbed" in json.loads(response["body"])
