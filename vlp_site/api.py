@@ -1,12 +1,19 @@
-"""Cross-cutting pieces of the REST API: error format and the auth-token endpoint."""
+"""Cross-cutting pieces of the REST API: error format, the auth-token and logout endpoints."""
 
 from __future__ import annotations
 
 from django.core.exceptions import ValidationError as DjangoValidationError
+from drf_spectacular.utils import extend_schema
+from rest_framework import serializers, status
 from rest_framework.authtoken.views import ObtainAuthToken
 from rest_framework.exceptions import ValidationError
+from rest_framework.permissions import IsAuthenticated
+from rest_framework.response import Response
 from rest_framework.throttling import ScopedRateThrottle
+from rest_framework.views import APIView
 from rest_framework.views import exception_handler as drf_exception_handler
+
+from vlp_site.authentication import ExpiringTokenAuthentication, expires_at, issue_token
 
 
 def exception_handler(exc, context):
@@ -21,8 +28,36 @@ def exception_handler(exc, context):
     return drf_exception_handler(exc, context)
 
 
+class IssuedTokenSerializer(serializers.Serializer):
+    token = serializers.CharField(help_text="Send it as `Authorization: Token <token>`.")
+    expires_at = serializers.DateTimeField(help_text="After this the token is refused; ask for a new one.")
+
+
 class ObtainTokenView(ObtainAuthToken):
-    """Exchange a username and password for an API token (throttled per client address)."""
+    """Exchange a username and password for an API token (throttled per client address).
+
+    The user's current token is returned until it expires (``API_TOKEN_TTL_S``);
+    then, or after a logout, a new one is issued.
+    """
 
     throttle_classes = [ScopedRateThrottle]
     throttle_scope = "auth"
+
+    @extend_schema(responses={200: IssuedTokenSerializer})
+    def post(self, request, *args, **kwargs):
+        incoming = self.get_serializer(data=request.data)
+        incoming.is_valid(raise_exception=True)
+        token = issue_token(incoming.validated_data["user"])
+        return Response(IssuedTokenSerializer({"token": token.key, "expires_at": expires_at(token)}).data)
+
+
+class LogoutView(APIView):
+    """Revoke the API token the request is authenticated with (the mobile client's logout)."""
+
+    authentication_classes = [ExpiringTokenAuthentication]
+    permission_classes = [IsAuthenticated]
+
+    @extend_schema(request=None, responses={204: None})
+    def post(self, request, *args, **kwargs):
+        request.auth.delete()
+        return Response(status=status.HTTP_204_NO_CONTENT)

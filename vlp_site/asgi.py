@@ -10,17 +10,22 @@ django_asgi_app = get_asgi_application()
 
 from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
-from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E402
 
+from vlp_site import log_redaction  # noqa: E402
 from vlp_site.mqtt.routing import websocket_urlpatterns as mqtt_console_urlpatterns  # noqa: E402
 from vlp_site.trace.routing import websocket_urlpatterns  # noqa: E402
-from vlp_site.ws_auth import TokenAuthMiddleware  # noqa: E402
+from vlp_site.ws_auth import OriginValidatorUnlessToken, TokenAuthMiddleware  # noqa: E402
+
+# The server logs every path with its query string: no ?token= in them.
+log_redaction.install()
 
 application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
-        "websocket": AllowedHostsOriginValidator(
-            AuthMiddlewareStack(TokenAuthMiddleware(URLRouter(websocket_urlpatterns + mqtt_console_urlpatterns)))
+        # The session's user, replaced by the token's when the handshake has a valid one;
+        # then the Origin check (waived for a token-authenticated socket with no Origin).
+        "websocket": AuthMiddlewareStack(
+            TokenAuthMiddleware(OriginValidatorUnlessToken(URLRouter(websocket_urlpatterns + mqtt_console_urlpatterns)))
         ),
     }
 )

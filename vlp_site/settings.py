@@ -247,7 +247,7 @@ LOGOUT_REDIRECT_URL = "/"
 # --- REST API
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [
-        "rest_framework.authentication.TokenAuthentication",
+        "vlp_site.authentication.ExpiringTokenAuthentication",
         "rest_framework.authentication.SessionAuthentication",
     ],
     "DEFAULT_PERMISSION_CLASSES": ["rest_framework.permissions.IsAuthenticated"],
@@ -273,6 +273,9 @@ SPECTACULAR_SETTINGS = {
     "COMPONENT_SPLIT_REQUEST": True,
 }
 
+# API tokens (POST /api/v1/auth/token/) are refused and deleted this long after they were issued.
+API_TOKEN_TTL_S = env_int("API_TOKEN_TTL_S", 30 * 24 * 3600, minimum=60)
+
 # How many persisted events a WebSocket client receives when it connects.
 TRACE_BACKLOG = env_int("TRACE_BACKLOG", 50, minimum=0, maximum=1000)
 
@@ -280,6 +283,9 @@ LOGGING = {
     "version": 1,
     "disable_existing_loggers": False,
     "formatters": {"plain": {"format": "%(asctime)s %(levelname)s %(name)s: %(message)s"}},
-    "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain"}},
+    # No API token in a log line (``?token=`` of old WebSocket clients); the ASGI server's
+    # own loggers get the same filter from vlp_site.asgi.
+    "filters": {"redact_tokens": {"()": "vlp_site.log_redaction.RedactTokens"}},
+    "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain", "filters": ["redact_tokens"]}},
     "root": {"handlers": ["console"], "level": env_str("LOG_LEVEL", "INFO")},
 }

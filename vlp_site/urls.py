@@ -3,11 +3,12 @@ from django.contrib.auth import views as auth_views
 from django.urls import include, path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
-from vlp_site.api import ObtainTokenView
+from vlp_site.api import LogoutView, ObtainTokenView
 from vlp_site.views import home
 
 api_v1 = [
     path("auth/token/", ObtainTokenView.as_view(), name="auth-token"),
+    path("auth/logout/", LogoutView.as_view(), name="auth-logout"),
     path("", include("nodes.api.urls")),
     path("", include("configs.api.urls")),
     path("", include("vlp_site.trace.api.urls")),
