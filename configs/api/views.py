@@ -90,7 +90,9 @@ class TestbedLightsView(generics.ListAPIView):
     filter_backends = []
 
     def get_testbed(self):
-        return get_object_or_404(visible_testbeds(self.request.user), slug=self.kwargs["slug"])
+        if not hasattr(self, "_testbed"):  # the queryset and the serializer's context both need it
+            self._testbed = get_object_or_404(visible_testbeds(self.request.user), slug=self.kwargs["slug"])
+        return self._testbed
 
     def get_queryset(self):
         if getattr(self, "swagger_fake_view", False):
