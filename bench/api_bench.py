@@ -1,56 +1,47 @@
 #!/usr/bin/env python
-"""API latency under the ASGI server on PostgreSQL (platform-core targets).
+"""API benchmarks against the real platform on PostgreSQL (platform-core targets); prints JSON.
 
-Creates a scratch database, serves the platform with uvicorn (one process, as
-`make run` does), and measures from a keep-alive client on loopback:
-  - GET /api/v1/nodes/?page_size=200 with 200 nodes        (target p99 ≤ 40 ms)
-  - POST /api/v1/configurations/ for 100 nodes with a step (target p99 ≤ 150 ms)
-Prints one JSON object. Usage: bench/api_bench.py [--requests N] [--database-url URL]
+Runs the whole platform in real processes (``simulator.harness.Platform``: uvicorn
+web, Celery worker, listener, virtual network server, a private Mosquitto, Redis,
+a scratch PostgreSQL database) and measures from clients on loopback:
+
+1. ``post``: POST /api/v1/configurations/ for one node → its downlink on the broker
+   (``delivery_bench.post_to_downlink``)                       target p50 ≤ 25 ms, p99 ≤ 60 ms
+2. ``list``: GET /api/v1/nodes/?testbed=…&page_size=1000, 1 000 nodes,
+   one keep-alive client                                      target p50 ≤ 100 ms
+3. ``concurrent``: 50 keep-alive clients GET /api/v1/nodes/ (paginated, 50 a page)
+   as fast as they can for ``--seconds``                       target ≥ 200 requests/s, p99 ≤ 500 ms
+
+Usage: bench/api_bench.py [--parts post,list,concurrent] [--web-workers N] [--seconds S]
 """
 
 from __future__ import annotations
 
 import argparse
-import http.client
+import asyncio
 import json
 import os
-import socket
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PY = sys.executable
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
 
+from delivery_bench import post_to_downlink  # noqa: E402
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from simulator.harness import Platform, missing_services  # noqa: E402
 
-
-def run(env, *args):
-    subprocess.run([PY, "manage.py", *args], cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-
-
-def seed(env) -> str:
-    code = """
-import django; django.setup()
-from django.contrib.auth import get_user_model
-from rest_framework.authtoken.models import Token
-from nodes.models import Membership, Node, Testbed
-tb, _ = Testbed.objects.get_or_create(slug="bench", defaults={"name": "Bench"})
-user, _ = get_user_model().objects.get_or_create(username="bench-operator")
-Membership.objects.get_or_create(user=user, testbed=tb, defaults={"role": "manager"})
-Node.objects.bulk_create([Node(testbed=tb, name=f"n{i:03}", dev_eui=f"{i:016x}", x=i * 0.1, y=0.0) for i in range(200)])
-print(Token.objects.get_or_create(user=user)[0].key)
-"""
-    out = subprocess.run([PY, "-c", code], cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    return out.stdout.strip().splitlines()[-1]
-
+LIST_NODES = 1000
+CLIENTS = 50
+TARGETS = {
+    "post_to_downlink": {"p50_ms": 25, "p99_ms": 60},
+    "get_1000_nodes": {"p50_ms": 100},
+    "concurrent_get_nodes": {"min_requests_per_s": 200, "p99_ms": 500},
+}
 
 STALL_PROBE = """
 import sys, time
@@ -65,127 +56,155 @@ print(f"{worst:.1f} {over}")
 
 
 def start_stall_probe(seconds: float) -> subprocess.Popen:
-    return subprocess.Popen([PY, "-c", STALL_PROBE, str(seconds)], stdout=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, "-c", STALL_PROBE, str(seconds)], stdout=subprocess.PIPE, text=True)
 
 
-def percentiles(samples_ms: list[float]) -> dict[str, float]:
+def read_stall_probe(probe: subprocess.Popen) -> dict:
+    worst, stalls = probe.communicate()[0].split()
+    return {"worst_late_wakeup_ms": float(worst), "wakeups_over_20_ms_late": int(stalls)}
+
+
+def quantiles(samples_ms: list[float]) -> dict[str, float]:
     qs = statistics.quantiles(samples_ms, n=100, method="inclusive")
+    return {"p50_ms": round(qs[49], 2), "p99_ms": round(qs[98], 2), "max_ms": round(max(samples_ms), 2)}
+
+
+def get_1000_nodes(platform: Platform, requests: int = 100) -> dict:
+    path = f"/api/v1/nodes/?testbed=bench-list&page_size={LIST_NODES}"
+    client = platform.client()
+    samples = []
+    for i in range(requests + 10):
+        started = time.perf_counter()
+        status, body = client.request("GET", path)
+        elapsed = (time.perf_counter() - started) * 1000
+        assert status == 200 and len(body["results"]) == LIST_NODES, (status, str(body)[:200])
+        if i >= 10:  # warm-up
+            samples.append(elapsed)
+    client.close()
+    return {"samples": len(samples), "nodes": LIST_NODES, **quantiles(samples)}
+
+
+async def _http_client(port: int, request: bytes, until: float, measure_from: float, latencies: list, errors: list):
+    """One keep-alive HTTP/1.1 client: requests back to back until ``until``."""
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    try:
+        while time.perf_counter() < until:
+            started = time.perf_counter()
+            writer.write(request)
+            head = await reader.readuntil(b"\r\n\r\n")
+            status = int(head.split(b" ", 2)[1])
+            length, chunked = 0, False
+            for line in head.split(b"\r\n")[1:]:
+                name, _, value = line.partition(b":")
+                name = name.strip().lower()
+                if name == b"content-length":
+                    length = int(value)
+                elif name == b"transfer-encoding" and b"chunked" in value.lower():
+                    chunked = True
+            if chunked:
+                while True:
+                    size = int((await reader.readline()).split(b";")[0], 16)
+                    await reader.readexactly(size + 2)
+                    if size == 0:
+                        break
+            else:
+                await reader.readexactly(length)
+            if started >= measure_from:
+                (latencies if status == 200 else errors).append((time.perf_counter() - started) * 1000)
+    finally:
+        writer.close()
+
+
+def concurrent_get_nodes(platform: Platform, seconds: float, clients: int = CLIENTS, warm_up: float = 3.0) -> dict:
+    request = (
+        f"GET /api/v1/nodes/ HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Token {platform.token}\r\n\r\n"
+    ).encode()
+    latencies: list[float] = []
+    errors: list[float] = []
+
+    async def run():
+        start = time.perf_counter()
+        measure_from, until = start + warm_up, start + warm_up + seconds
+        await asyncio.gather(
+            *(_http_client(platform.web_port, request, until, measure_from, latencies, errors) for _ in range(clients))
+        )
+
+    try:
+        import uvloop
+
+        uvloop.run(run())
+    except ImportError:
+        asyncio.run(run())
     return {
-        "p50_ms": round(qs[49], 2),
-        "p99_ms": round(qs[98], 2),
-        "max_ms": round(max(samples_ms), 2),
-        "n": len(samples_ms),
+        "clients": clients,
+        "seconds": seconds,
+        "requests": len(latencies),
+        "errors": len(errors),
+        "requests_per_s": round(len(latencies) / seconds, 1),
+        **quantiles(latencies),
     }
 
 
-def timed(conn, method, path, headers, body=None, expect=200) -> float:
-    start = time.perf_counter()
-    conn.request(method, path, body=body, headers=headers)
-    response = conn.getresponse()
-    payload = response.read()
-    elapsed = (time.perf_counter() - start) * 1000
-    if response.status != expect:
-        raise SystemExit(f"{method} {path} answered {response.status}: {payload[:300]!r}")
-    return elapsed
+PARTS = {"post": "post_to_downlink", "list": "get_1000_nodes", "concurrent": "concurrent_get_nodes"}
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--requests", type=int, default=300)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n", 1)[0])
+    parser.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {', '.join(PARTS)}")
     parser.add_argument(
-        "--database-url", default=os.environ.get("BENCH_DATABASE_URL", "postgres://postgres@127.0.0.1:5432/vlp_bench")
+        "--web-workers",
+        type=int,
+        default=int(os.environ.get("WEB_CONCURRENCY", "2")),
+        help="uvicorn worker processes (default: $WEB_CONCURRENCY, else 2, as the Procfile)",
     )
+    parser.add_argument("--seconds", type=float, default=15.0, help="duration of the concurrent part")
     args = parser.parse_args()
-
-    data_dir = tempfile.mkdtemp(prefix="vlp-bench-")
-    env = {
-        **os.environ,
-        "DJANGO_SETTINGS_MODULE": "vlp_site.settings",
-        "DATABASE_URL": args.database_url,
-        "VLP_DATA_DIR": data_dir,
-        "LOG_LEVEL": "WARNING",
-    }
-    # Production-like: Celery and the Channels layer on Redis (database 15, flushed after).
-    env.setdefault("REDIS_URL", "redis://127.0.0.1:6379/15")
-    name = args.database_url.rsplit("/", 1)[1]
-    admin_url = args.database_url.rsplit("/", 1)[0] + "/postgres"
-    subprocess.run(["psql", admin_url, "-qc", f"DROP DATABASE IF EXISTS {name}"], check=True, stderr=subprocess.DEVNULL)
-    subprocess.run(["psql", admin_url, "-qc", f"CREATE DATABASE {name}"], check=True)
-    run(env, "migrate", "--noinput")
-    token = seed(env)
-
-    port = free_port()
-    server = subprocess.Popen(
+    parts = args.parts.split(",")
+    unknown = set(parts) - set(PARTS)
+    if unknown:
+        parser.error(f"unknown parts: {', '.join(sorted(unknown))}")
+    missing = missing_services()
+    if missing:
+        print(json.dumps({"error": "services missing", "missing": missing}))
+        sys.exit(2)
+    platform = Platform(
         [
-            str(Path(PY).parent / "uvicorn"),
-            "vlp_site.asgi:application",
-            "--port",
-            str(port),
-            "--lifespan",
-            "off",
-            "--no-access-log",
-            "--log-level",
-            "warning",
+            {"slug": "bench-fast", "region": "US915", "dr": 13, "nodes": 200, "eui_prefix": "70b3d57e10"},
+            {"slug": "bench-list", "region": "EU868", "dr": 0, "nodes": LIST_NODES, "eui_prefix": "70b3d57e40"},
         ],
-        cwd=ROOT,
-        env=env,
-    )
+        web=["--workers", str(args.web_workers)],
+    ).start()
+    probe = start_stall_probe(5)
     try:
-        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
-        for _ in range(100):
-            try:
-                conn.request("GET", "/api/schema/")
-                conn.getresponse().read()
-                break
-            except OSError:
-                conn.close()
-                time.sleep(0.1)
-        headers = {"Authorization": f"Token {token}", "Content-Type": "application/json"}
-        probe = start_stall_probe(5.0)
-        nodes_path = "/api/v1/nodes/?page_size=200"
-        for _ in range(20):
-            timed(conn, "GET", nodes_path, headers)
-        listing = [timed(conn, "GET", nodes_path, headers) for _ in range(args.requests)]
-        if os.environ.get("BENCH_DEBUG"):
-            print("slowest GETs (index, ms):", sorted(enumerate(listing), key=lambda p: -p[1])[:12], file=sys.stderr)
-
-        dev_euis = [f"{i:016x}" for i in range(100)]
-        posts = []
-        for k in range(args.requests // 3 + 10):
-            body = json.dumps(
-                {
-                    "testbed": "bench",
-                    "modulation": "pwm",
-                    "nodes": dev_euis,
-                    "frequency_hz": 100 + 150 * (k % 400),
-                    "duty_cycle_pct": 50,
-                    "step": {"frequency_hz": 1},
-                }
-            )
-            elapsed = timed(conn, "POST", "/api/v1/configurations/", headers, body, expect=201)
-            if k >= 10:  # warm-up
-                posts.append(elapsed)
+        results = {}
+        for part in parts:
+            if part == "post":
+                results[PARTS[part]] = post_to_downlink(platform)
+            elif part == "list":
+                results[PARTS[part]] = get_1000_nodes(platform)
+            else:
+                concurrent_probe = start_stall_probe(args.seconds + 3)
+                results[PARTS[part]] = concurrent_get_nodes(platform, args.seconds)
+                results[PARTS[part]]["machine_stalls"] = read_stall_probe(concurrent_probe)
+            results[PARTS[part]]["target"] = TARGETS[PARTS[part]]
     finally:
-        server.terminate()
-        server.wait(10)
-        subprocess.run(["psql", admin_url, "-qc", f"DROP DATABASE IF EXISTS {name}"], check=False)
-        if env["REDIS_URL"].endswith("/15"):
-            subprocess.run(["redis-cli", "-n", "15", "flushdb"], check=False, stdout=subprocess.DEVNULL)
-
-    worst_stall, stalls = probe.communicate()[0].split()
-    result = {
-        "server": "uvicorn, 1 process, PostgreSQL",
-        "machine_stalls_during_first_5_s": {
-            "worst_late_wakeup_ms": float(worst_stall),
-            "wakeups_over_20_ms_late": int(stalls),
-        },
-        "get_nodes_200": {**percentiles(listing), "target_p99_ms": 40},
-        "post_configuration_100_nodes": {**percentiles(posts), "target_p99_ms": 150},
+        platform.stop()
+    met = {}
+    for name, result in results.items():
+        target = TARGETS[name]
+        met[name] = all(
+            result["requests_per_s"] >= bound if key == "min_requests_per_s" else result[key] <= bound
+            for key, bound in target.items()
+        )
+    out = {
+        "server": f"uvicorn, {args.web_workers} worker process(es), PostgreSQL, Redis, Celery, Mosquitto",
+        "cpus": os.cpu_count(),
+        "load_average_1m_at_end": round(os.getloadavg()[0], 2),
+        "machine_stalls_during_first_5_s": read_stall_probe(probe),
+        **results,
+        "targets_met": met,
     }
-    result["targets_met"] = (
-        result["get_nodes_200"]["p99_ms"] <= 40 and result["post_configuration_100_nodes"]["p99_ms"] <= 150
-    )
-    print(json.dumps(result, indent=2))
+    print(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":

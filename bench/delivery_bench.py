@@ -111,7 +111,7 @@ def post_to_downlink(platform: Platform) -> dict:
         "p90_ms": round(percentile(latencies, 0.90), 2),
         "p99_ms": round(percentile(latencies, 0.99), 2),
         "max_ms": round(max(latencies), 2),
-        "target": "p50 <= 10 ms, p99 <= 30 ms",
+        "target": "p50 <= 25 ms, p99 <= 60 ms",
     }
 
 

@@ -167,6 +167,7 @@ class Platform:
         env: dict | None = None,
         simulator: list[str] | None = None,
         worker: list[str] | None = None,
+        web: list[str] | None = None,
     ):
         self.testbeds_spec = testbeds
         self.extra_env = env or {}
@@ -183,6 +184,7 @@ class Platform:
             "13",
         ]
         self.worker_args = worker or ["--pool=threads", "--concurrency=4"]
+        self.web_args = web or []  # more uvicorn options, e.g. ["--workers", "2"]
         self.tmp = Path(tempfile.mkdtemp(prefix="vlp-it-"))
         self.processes: dict[str, subprocess.Popen] = {}
         self.run_id = secrets.token_hex(4)
@@ -219,6 +221,7 @@ class Platform:
                     "--lifespan",
                     "off",
                     "--no-access-log",
+                    *self.web_args,
                 ],
             )
             self._spawn(
