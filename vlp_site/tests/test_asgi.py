@@ -21,8 +21,17 @@ async def _close_worker_thread_connections():
     await sync_to_async(connections.close_all)()
 
 
+async def request(method, path, body=b"", headers=()):
+    communicator = HttpCommunicator(application, method, path, body=body, headers=[*HOST, *headers])
+    response = await communicator.get_response(timeout=10)
+    # Django closes the response (request_finished: the request's database connection
+    # goes back) after sending it; the application has finished only then.
+    await communicator.wait(timeout=10)
+    return response
+
+
 async def test_a_request_passes_every_middleware():
-    response = await HttpCommunicator(application, "GET", "/api/v1/broker/", headers=HOST).get_response(timeout=10)
+    response = await request("GET", "/api/v1/broker/")
     headers = {name.lower(): value for name, value in response["headers"]}
     assert response["status"] == 401  # DRF answered: no credentials
     assert headers[b"x-frame-options"] == b"DENY"  # XFrameOptionsMiddleware
@@ -32,12 +41,11 @@ async def test_a_request_passes_every_middleware():
 async def test_a_token_post_reaches_the_view():
     user = await sync_to_async(get_user_model().objects.create_user)("ada", password="x")
     token = await sync_to_async(Token.objects.create)(user=user)
-    response = await HttpCommunicator(
-        application,
+    response = await request(
         "POST",
         "/api/v1/configurations/",
         body=json.dumps({"testbed": "nowhere", "modulation": "off", "nodes": ["0011223344556677"]}).encode(),
-        headers=[*HOST, (b"authorization", f"Token {token.key}".encode()), (b"content-type", b"application/json")],
-    ).get_response(timeout=10)
+        headers=[(b"authorization", f"Token {token.key}".encode()), (b"content-type", b"application/json")],
+    )
     assert response["status"] == 400
     assert "testbed" in json.loads(response["body"])
