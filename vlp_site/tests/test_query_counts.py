@@ -164,3 +164,18 @@ def test_every_endpoint_is_pinned_for_every_database(db):
     assert set(_requests(world, 1)) == set(ENDPOINTS)
     for vendor in ("sqlite", "postgresql"):
         assert set(EXPECTED_BY_VENDOR[vendor]) == set(ENDPOINTS), vendor
+
+
+def test_a_configuration_post_inserts_each_kind_of_row_in_one_statement_in_order(db):
+    world = World()
+    world.grow(LARGE)
+    _, _, body, _ = _requests(world, LARGE)["configurations-create"]
+    with CaptureQueriesContext(connection) as queries:
+        response = world.client().post("/api/v1/configurations/", body, format="json")
+    assert response.status_code == 201
+    inserts = [query["sql"].split("(", 1)[0].split()[-1].strip('"') for query in queries if "INSERT" in query["sql"]]
+    assert sorted(inserts) == ["configs_configuration", "configs_nodeconfiguration", "trace_traceevent"]
+    rows = response.json()["node_configurations"]
+    assert [row["position"] for row in rows] == list(range(LARGE))
+    assert [row["id"] for row in rows] == sorted(row["id"] for row in rows)  # keys returned, in order
+    assert [row["dev_eui"] for row in rows] == body["nodes"]
