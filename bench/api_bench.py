@@ -115,6 +115,25 @@ async def _http_client(port: int, request: bytes, until: float, measure_from: fl
         writer.close()
 
 
+def _web_cpu_s(platform: Platform) -> float:
+    """CPU seconds used so far by the web process and its uvicorn workers (Linux /proc)."""
+    parent = platform.processes["web"].pid
+    pids = [parent]
+    try:
+        for task in Path(f"/proc/{parent}/task").iterdir():
+            pids += [int(pid) for pid in (task / "children").read_text().split()]
+    except OSError:
+        return float("nan")
+    total = 0
+    for pid in set(pids):
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])  # utime, stime
+    return total / os.sysconf("SC_CLK_TCK")
+
+
 def concurrent_get_nodes(platform: Platform, seconds: float, clients: int = CLIENTS, warm_up: float = 3.0) -> dict:
     request = (
         f"GET /api/v1/nodes/ HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Token {platform.token}\r\n\r\n"
@@ -122,11 +141,21 @@ def concurrent_get_nodes(platform: Platform, seconds: float, clients: int = CLIE
     latencies: list[float] = []
     errors: list[float] = []
 
+    cpu = {}
+
     async def run():
         start = time.perf_counter()
         measure_from, until = start + warm_up, start + warm_up + seconds
+
+        async def sample_cpu():
+            await asyncio.sleep(warm_up)
+            cpu["from"] = _web_cpu_s(platform)
+            await asyncio.sleep(seconds)
+            cpu["to"] = _web_cpu_s(platform)
+
         await asyncio.gather(
-            *(_http_client(platform.web_port, request, until, measure_from, latencies, errors) for _ in range(clients))
+            sample_cpu(),
+            *(_http_client(platform.web_port, request, until, measure_from, latencies, errors) for _ in range(clients)),
         )
 
     try:
@@ -142,6 +171,8 @@ def concurrent_get_nodes(platform: Platform, seconds: float, clients: int = CLIE
         "errors": len(errors),
         "requests_per_s": round(len(latencies) / seconds, 1),
         **quantiles(latencies),
+        # What each request cost the web processes (all threads), whatever else the machine ran.
+        "web_cpu_ms_per_request": round((cpu["to"] - cpu["from"]) * 1000 / max(1, len(latencies)), 2),
     }
 
 
