@@ -1,35 +1,68 @@
-"""API token authentication with the token and its user read by SQL compiled once.
+"""API tokens that expire: DRF's ``Token``, refused and deleted once older than ``API_TOKEN_TTL_S``.
 
-Every API request made with a token starts here, the POST that configures a light
-included: DRF's ``TokenAuthentication`` builds and compiles
-``Token.objects.select_related("user").get(key=…)`` each time, which costs the ORM
-several times the query itself. The lookup is the same row and the same checks, by
-:class:`~vlp_site.joined_rows.JoinedRows`; the WebSocket token middleware uses it too.
+A token is issued by ``POST /api/v1/auth/token/`` (a fresh one when the user's
+last one has expired) and revoked by ``POST /api/v1/auth/logout/``. The HTTP API
+reads it from ``Authorization: Token <key>`` (``ExpiringTokenAuthentication``); the
+WebSocket middleware (``vlp_site.ws_auth``) checks it with ``user_for_token``.
 """
 
 from __future__ import annotations
 
+import datetime as dt
+
+from django.conf import settings
+from django.db import IntegrityError, transaction
+from django.utils import timezone
 from django.utils.translation import gettext_lazy as _
 from rest_framework import authentication, exceptions
 from rest_framework.authtoken.models import Token
 
-from vlp_site.joined_rows import JoinedRows
-
-_TOKEN_WITH_USER = JoinedRows(Token, "user")
+EXPIRED = _("Token has expired.")
 
 
-def token_with_user(key: str) -> Token | None:
-    """The token ``key`` with its user loaded, or None when there is no such token."""
-    return _TOKEN_WITH_USER.get(key)
+def expires_at(token: Token) -> dt.datetime:
+    """When the token stops being accepted."""
+    return token.created + dt.timedelta(seconds=settings.API_TOKEN_TTL_S)
 
 
-class TokenAuthentication(authentication.TokenAuthentication):
-    """DRF's ``Authorization: Token <key>``, answered and refused as DRF does."""
+def has_expired(token: Token, now: dt.datetime | None = None) -> bool:
+    return (now or timezone.now()) >= expires_at(token)
+
+
+def issue_token(user) -> Token:
+    """The user's token; a new one when there is none or the last one has expired."""
+    for _attempt in range(2):
+        token = Token.objects.filter(user=user).first()
+        if token is not None and not has_expired(token):
+            return token
+        try:
+            with transaction.atomic():
+                if token is not None:
+                    token.delete()
+                return Token.objects.create(user=user)
+        except IntegrityError:  # another request issued one at the same moment: take that
+            continue
+    return Token.objects.get(user=user)
+
+
+def user_for_token(key: str):
+    """The active user whose unexpired token ``key`` is, or None; an expired token is deleted."""
+    token = Token.objects.select_related("user").filter(key=key).first()
+    if token is None or not token.user.is_active:
+        return None
+    if has_expired(token):
+        token.delete()
+        return None
+    return token.user
+
+
+class ExpiringTokenAuthentication(authentication.TokenAuthentication):
+    """DRF's ``Authorization: Token <key>``; a token older than ``API_TOKEN_TTL_S`` is
+    refused (401 "Token has expired.") and deleted."""
 
     def authenticate_credentials(self, key):
-        token = token_with_user(key)
-        if token is None:
-            raise exceptions.AuthenticationFailed(_("Invalid token."))
-        if not token.user.is_active:
-            raise exceptions.AuthenticationFailed(_("User inactive or deleted."))
-        return (token.user, token)
+        user, token = super().authenticate_credentials(key)
+        if has_expired(token):
+            token.delete()
+            raise exceptions.AuthenticationFailed(EXPIRED)
+        return user, token

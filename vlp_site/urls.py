@@ -4,10 +4,11 @@ from django.urls import include, path, re_path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
 from nodes.views import home
-from vlp_site.api import ObtainTokenView, api_not_found
+from vlp_site.api import LogoutView, ObtainTokenView, api_not_found
 
 api_v1 = [
     path("auth/token/", ObtainTokenView.as_view(), name="auth-token"),
+    path("auth/logout/", LogoutView.as_view(), name="auth-logout"),
     path("", include("nodes.api.urls")),
     path("", include("configs.api.urls")),
     path("", include("vlp_site.mqtt.urls")),
