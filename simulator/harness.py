@@ -43,7 +43,9 @@ from nodes.models import Node, Testbed
 spec = json.loads(input())
 user = get_user_model().objects.create_user("operator", password="it-operator")
 token = Token.objects.create(user=user).key
-out = {"token": token, "testbeds": {}}
+# The harness's own probe of where listeners run (GET /api/v1/broker/ names them to staff only).
+staff = get_user_model().objects.create_user("harness", password="it-harness", is_staff=True)
+out = {"token": token, "staff_token": Token.objects.create(user=staff).key, "testbeds": {}}
 for tb in spec["testbeds"]:
     testbed = Testbed.objects.create(name=tb["slug"], slug=tb["slug"], application_id=tb["slug"],
                                      region=tb.get("region", "EU868"), rx2_data_rate=tb.get("dr", 0))
@@ -204,7 +206,7 @@ class Platform:
                 [PYTHON, "manage.py", "shell", "-c", SEED], stdin=json.dumps({"testbeds": self.testbeds_spec})
             )
             data = json.loads(seeded.split("SEED", 1)[1])
-            self.token, self.nodes = data["token"], data["testbeds"]
+            self.token, self.staff_token, self.nodes = data["token"], data["staff_token"], data["testbeds"]
             self._spawn(
                 "web",
                 [
@@ -293,7 +295,7 @@ class Platform:
 
     def listener_state(self) -> str | None:
         try:
-            status, body = self.api("GET", "/api/v1/broker/", timeout=2)
+            status, body = self.api("GET", "/api/v1/broker/", token=self.staff_token, timeout=2)
         except OSError:
             return None
         if status != 200:
