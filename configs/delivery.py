@@ -19,6 +19,18 @@ downlink's round trip through the broker, the network server and the listener, s
 the browser sees published first. If the broker does not take the message, the row
 goes back to queued with the error as its reason and its next attempt reserved in
 the gateway's schedule, until the attempts run out.
+
+A broker that loses the listener's session (a restart without persistence, a crash,
+a fail-over) drops every event published between its return and the listener's
+resubscription: the network server re-sends what it had in flight or queued as soon as
+it is back, often before the listener. The downlinks those events were about went
+out, but their rows would wait for a txack or a report that never comes, and fail.
+So when the listener finds its session gone, every row published or sent before its
+resubscription that is still waiting a grace period later is published again
+(``recover_lost_outcomes``) under a fresh downlink id — the network server keeps one
+queue item per id and may never answer the old one again — in a new slot; a late
+event of the old id then matches nothing. A row whose node has a later configuration
+fails instead: published again it would come after, and undo, the later one.
 """
 
 from __future__ import annotations
@@ -32,6 +44,7 @@ from dataclasses import dataclass
 from django.conf import settings
 from django.db import IntegrityError, transaction
 from django.db import connection as database
+from django.db.models import Q
 from django.utils import timezone
 
 from configs import codec, pacing
@@ -495,6 +508,84 @@ def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.dateti
                     f"{_local(slots[0].send_at)}.",
                     level=Level.WARNING,
                     data={"node_configurations": [pk for pk, _ in again[-moved:]]},
+                )
+    return again
+
+
+# --- after the broker lost the listener's session
+
+
+def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -> list[tuple[int, dt.datetime]]:
+    """Publish again the rows whose outcome may have been dropped with a lost listener session.
+
+    ``before``: when the listener's resubscription was acknowledged; rows published (or
+    sent) before then and still published or sent may have had their txack or report
+    dropped. Returns ``(pk, expected_send_at)`` of the rows to enqueue again.
+    """
+    now = now or timezone.now()
+    at_risk = (
+        NodeConfiguration.objects.filter(state__in=(State.PUBLISHED, State.SENT))
+        .filter(Q(published_at__lt=before) | Q(published_at__isnull=True, sent_at__lt=before))
+        .select_related("node__testbed")
+        .order_by("published_at", "pk")[:5000]
+    )
+    by_testbed: dict[int, list[NodeConfiguration]] = {}
+    for row in at_risk:
+        by_testbed.setdefault(row.node.testbed_id, []).append(row)
+    again: list[tuple[int, dt.datetime]] = []
+    for rows in by_testbed.values():
+        testbed = rows[0].node.testbed
+        with transaction.atomic():
+            pacing.lock_schedule(testbed)
+            replaced = set(
+                NodeConfiguration.objects.filter(node_id__in={row.node_id for row in rows})
+                .exclude(state=State.FAILED)
+                .values_list("node_id", "pk")
+            )
+            superseded = [row for row in rows if any(n == row.node_id and pk > row.pk for n, pk in replaced)]
+            for row in superseded:
+                _fail(
+                    row,
+                    "its outcome was lost with the broker's session, and a later configuration of the node replaced it",
+                    from_states=(row.state,),
+                )
+            rows = [row for row in rows if row not in superseded]
+            if not rows:
+                continue
+            slots = pacing.plan(testbed, [len(bytes(row.payload)) for row in rows])
+            republished = []
+            for row, slot in zip(rows, slots, strict=True):
+                fresh = uuid.uuid4()
+                reason = f"outcome lost with the broker's session; published again at {_local(slot.send_at)}"
+                if NodeConfiguration.objects.filter(
+                    pk=row.pk, state=row.state, published_at=row.published_at, downlink_id=row.downlink_id
+                ).update(
+                    state=State.QUEUED,
+                    downlink_id=fresh,
+                    published_at=None,
+                    sent_at=None,
+                    attempts=row.attempts + 1,
+                    reason=reason,
+                    expected_send_at=slot.send_at,
+                    airtime_ms=slot.airtime_ms,
+                ):
+                    again.append((row.pk, slot.send_at))
+                    republished.append(
+                        {
+                            "node_configuration": row.pk,
+                            "was": row.state,
+                            "downlink_id": str(fresh),
+                            "previous_downlink_id": str(row.downlink_id),
+                        }
+                    )
+            if republished:
+                emit(
+                    testbed,
+                    "delivery.republished",
+                    f"The broker lost the listener's session: {len(republished)} downlink(s) whose outcome may have "
+                    f"been dropped are published again from {_local(slots[0].send_at)}.",
+                    level=Level.WARNING,
+                    data={"node_configurations": republished, "state": State.QUEUED},
                 )
     return again
 

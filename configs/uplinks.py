@@ -110,3 +110,13 @@ def sweep() -> None:
 
 
 uplinks.register_periodic(sweep)
+
+
+def recover_lost_session(before) -> None:
+    """The broker lost the listener's session: publish again what may have lost its outcome."""
+    again = delivery.recover_lost_outcomes(before)
+    if again:
+        tasks.enqueue(again)
+
+
+uplinks.register_session_lost(recover_lost_session)

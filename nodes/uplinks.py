@@ -33,6 +33,7 @@ logger = logging.getLogger("vlp.listener")
 Handler = Callable[[Node, Event], str | None]
 
 _handlers: dict[tuple[EventKind, int | None], Handler] = {}
+_session_lost: list[Callable[[dt.datetime], object]] = []
 _periodic: list[Callable[[], object]] = []
 
 
@@ -55,6 +56,18 @@ def register_periodic(job: Callable[[], object]) -> Callable[[], object]:
 
 def periodic_jobs() -> list[Callable[[], object]]:
     return list(_periodic)
+
+
+def register_session_lost(job: Callable[[dt.datetime], object]) -> Callable[[dt.datetime], object]:
+    """Run ``job(before)`` when the broker lost the listener's session: events published
+    before ``before`` (when the listener was subscribed again) may never arrive."""
+    if job not in _session_lost:
+        _session_lost.append(job)
+    return job
+
+
+def session_lost_jobs() -> list[Callable[[dt.datetime], object]]:
+    return list(_session_lost)
 
 
 @dataclass(frozen=True)

@@ -229,6 +229,12 @@ DELIVERY_SWEEP_GRACE_S = env_float("DELIVERY_SWEEP_GRACE_S", 30.0, minimum=1.0)
 # Added to the duty-cycle spacing of consecutive downlinks of one gateway.
 PACING_GUARD_MS = env_float("PACING_GUARD_MS", 50.0, minimum=0.0)
 LISTENER_TICK_S = env_float("LISTENER_TICK_S", 1.0, minimum=0.05)
+# After the broker lost the listener's session, how long late events may still come
+# before the rows that had one on its way are published again (configs.delivery).
+# Shorter than the delivery timeouts, or the rows would fail before they are published again.
+LISTENER_SESSION_LOSS_GRACE_S = env_float(
+    "LISTENER_SESSION_LOSS_GRACE_S", min(10.0, DELIVERY_SEND_TIMEOUT_S / 2, DELIVERY_REPORT_TIMEOUT_S / 2), minimum=0.0
+)
 
 # --- Request bodies (vlp_site.body_limit): larger ones are answered 413 before they are read.
 REQUEST_BODY_MAX_BYTES = env_int("REQUEST_BODY_MAX_BYTES", 1024 * 1024, minimum=1024)  # JSON and forms

@@ -5,6 +5,7 @@ import json
 import random
 import signal
 import struct
+import time
 
 import pytest
 from chirpstack_api import integration
@@ -213,3 +214,62 @@ def test_periodic_jobs_run_on_tick_and_a_failing_one_does_not_stop_the_others(li
     monkeypatch.setattr(uplinks, "_periodic", [broken, lambda: ran.append(1)])
     listener.tick()
     assert ran == [1]
+
+
+def test_a_lost_session_runs_the_session_lost_jobs_once_after_the_grace(listener, monkeypatch, settings, db):
+    settings.LISTENER_SESSION_LOSS_GRACE_S = 0.2
+    ran = []
+    monkeypatch.setattr(uplinks, "_session_lost", [ran.append])
+    listener.process([("session", (True, time.time()))])
+    assert listener.session_lost is None
+    resubscribed = time.time()
+    listener.process([("session", (False, resubscribed))])
+    listener.step()
+    assert ran == []  # late events may still come
+    time.sleep(0.25)
+    listener.step()
+    listener.step()
+    assert [moment.timestamp() for moment in ran] == [pytest.approx(resubscribed)]
+    assert ran[0].tzinfo is not None and listener.session_lost is None
+
+
+def test_a_failing_session_lost_job_does_not_stop_the_others(listener, monkeypatch, settings, db):
+    settings.LISTENER_SESSION_LOSS_GRACE_S = 0
+    ran = []
+
+    def broken(before):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(uplinks, "_session_lost", [broken, ran.append])
+    listener.process([("session", (False, time.time()))])
+    listener.step()
+    assert len(ran) == 1
+
+
+def test_periodic_jobs_wait_from_a_disconnect_until_the_session_is_known_or_recovered(
+    listener, monkeypatch, settings, db
+):
+    settings.LISTENER_SESSION_LOSS_GRACE_S = 0.2
+    ticks, recovered = [], []
+    monkeypatch.setattr(uplinks, "_periodic", [lambda: ticks.append(1)])
+    monkeypatch.setattr(uplinks, "_session_lost", [recovered.append])
+    listener.step()
+    assert len(ticks) == 1
+    listener.on_state("disconnected", time.time(), "")  # paho's thread
+    listener._next_tick = 0
+    listener.step()
+    listener.on_state("connected", time.time(), "")
+    listener.on_session(True, time.time())  # the broker kept the session
+    listener.step()
+    assert len(ticks) == 2  # held while disconnected, on again with the session kept
+    listener.on_state("disconnected", time.time(), "")
+    listener.on_state("connected", time.time(), "")
+    listener.on_session(False, time.time())
+    listener._next_tick = 0
+    listener.step()
+    assert len(ticks) == 2 and recovered == []
+    time.sleep(0.25)
+    listener.step()  # the session-lost jobs first, then the timeouts
+    listener._next_tick = 0
+    listener.step()
+    assert len(recovered) == 1 and len(ticks) == 3

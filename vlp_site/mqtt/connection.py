@@ -6,6 +6,14 @@ own) and keeps it: paho's network thread reconnects with a backoff capped at
 is QoS 1 by default and waits for the broker's PUBACK, so "published" means the
 broker has the message; when the broker is unreachable ``publish`` raises
 ``BrokerUnavailable`` at once instead of letting paho queue the message for later.
+
+A persistent session (``clean_session=False``) keeps our subscriptions and the
+messages for us in the broker while we are away, unless the broker loses it (a
+restart without persistence, a crash, a fail-over): then whatever other clients
+published between the broker's return and our resubscription went to no one.
+``on_session(present, at)`` says, once the resubscription is acknowledged, whether
+the broker still had the session (``at``: when it was acknowledged; from then on
+nothing for us is dropped), so that its user can recover what may have been lost.
 """
 
 from __future__ import annotations
@@ -84,6 +92,7 @@ class Message:
 
 MessageCallback = Callable[[Message], None]
 StateCallback = Callable[[str, float, str], None]  # state, since (epoch s), detail
+SessionCallback = Callable[[bool, float], None]  # session present, subscribed since (epoch s)
 
 
 class BrokerConnection:
@@ -104,6 +113,7 @@ class BrokerConnection:
         client_id: str = "",
         clean_session: bool = True,
         on_state: StateCallback | None = None,
+        on_session: SessionCallback | None = None,
         keepalive: int = 30,
         reconnect_max_s: float = 4.0,
         publish_timeout_s: float = 5.0,
@@ -112,6 +122,9 @@ class BrokerConnection:
         self.client_id = client_id or f"vlp-{socket.gethostname()}-{os.getpid()}-{next(self._ids)}"
         self.publish_timeout_s = publish_timeout_s
         self._on_state = on_state
+        self._on_session = on_session
+        self._clean_session = clean_session
+        self._resubscription: tuple[int, bool] | None = None  # (mid, session present) awaiting its SUBACK
         self._lock = threading.Lock()
         self._subscriptions: dict[int, tuple[str, int, MessageCallback]] = {}
         self._handles = itertools.count(1)
@@ -135,6 +148,7 @@ class BrokerConnection:
         client.on_disconnect = self._handle_disconnect
         client.on_message = self._handle_message
         client.on_connect_fail = self._handle_connect_fail
+        client.on_subscribe = self._handle_subscribe
         self._keepalive = keepalive
         self.client = client
 
@@ -215,12 +229,37 @@ class BrokerConnection:
         if reason_code.is_failure:
             self._set_state(DISCONNECTED, f"refused by the broker: {reason_code}")
             return
+        present = bool(getattr(flags, "session_present", False))
         with self._lock:
             wanted = {topic_filter: qos for topic_filter, qos, _ in self._subscriptions.values()}
-        if wanted:
-            client.subscribe(list(wanted.items()))
+            self._resubscription = None
+            if wanted:
+                rc, mid = client.subscribe(list(wanted.items()))
+                if rc == mqtt.MQTT_ERR_SUCCESS:
+                    self._resubscription = (mid, present)
         self._connected.set()
         self._set_state(CONNECTED, "")
+        if not wanted:
+            self._report_session(present)
+
+    def _handle_subscribe(self, client, userdata, mid, reason_codes, properties) -> None:
+        with self._lock:
+            pending, self._resubscription = self._resubscription, None
+            if pending is not None and pending[0] != mid:
+                self._resubscription, pending = pending, None
+        if pending is not None:
+            self._report_session(pending[1])
+
+    def _report_session(self, present: bool) -> None:
+        if not present and not self._clean_session:  # a clean session never has one
+            logger.warning(
+                "MQTT %s: the broker had no session for us; messages for us may have been lost", self.client_id
+            )
+        if self._on_session:
+            try:
+                self._on_session(present, time.time())
+            except Exception:
+                logger.exception("MQTT session callback failed")
 
     def _handle_disconnect(self, client, userdata, flags, reason_code, properties) -> None:
         self._connected.clear()

@@ -6,12 +6,19 @@ messages it runs the periodic jobs other apps registered (delivery timeouts and
 sweeps), refreshes its subscriptions when testbeds change and records its broker
 connection state. Messages arrive on paho's network thread and wait in a queue;
 the main thread handles them in batches (one transaction, a savepoint per handler). On
-SIGTERM or SIGINT it finishes the batch it has and exits. Tests drive it through
+SIGTERM or SIGINT it finishes the batch it has and exits. When it finds that the broker
+lost its session (after a broker restart, crash or fail-over: events published before
+its resubscription went to no one), it runs the jobs other apps registered for that
+(``uplinks.register_session_lost``) once ``LISTENER_SESSION_LOSS_GRACE_S`` has passed,
+so that events that were only late are not taken for lost. While it is disconnected, and
+until it knows the broker kept its session or those jobs ran, the periodic jobs wait: the
+timeouts must not fail a row whose event the outage dropped or holds back. Tests drive it through
 its small methods (``handle_payload``, ``process``, ``tick``…) without a loop.
 """
 
 from __future__ import annotations
 
+import datetime as dt
 import logging
 import queue
 import signal
@@ -87,11 +94,17 @@ class Command(BaseCommand):
         self.counts: dict[str, int] = {}
         self.nodes = uplinks.NodeCache()
         self._next_tick = self._next_heartbeat = self._next_refresh = 0.0
+        # (resubscribed at, when to run the session-lost jobs) after the broker lost our session
+        self.session_lost: tuple[float, float] | None = None
+        # While the events of the broker's outage may still come (until the session is
+        # found kept, or the session-lost jobs ran), the periodic jobs (timeouts) wait:
+        # a row must not fail "no report" for a report the outage dropped or delays.
+        self.holding = False
 
     def connect(self):
         # A persistent session: events published while we restart wait for us in the broker.
         self.connection = mqtt_connection.connection_from_settings(
-            client_id=self.client_id, clean_session=False, on_state=self.on_state
+            client_id=self.client_id, clean_session=False, on_state=self.on_state, on_session=self.on_session
         )
         self.refresh_subscriptions()
         self.connection.start()
@@ -114,14 +127,19 @@ class Command(BaseCommand):
         self.inbox.put(("message", message))
 
     def on_state(self, state, since, detail):
+        if state != mqtt_connection.CONNECTED:
+            self.holding = True
         self.inbox.put(("state", (state, since, detail)))
+
+    def on_session(self, present, since):
+        self.inbox.put(("session", (present, since)))
 
     # --- the main loop
 
     def step(self):
         self.process(self.drain(block=True))
         now = time.monotonic()
-        if now >= self._next_tick:
+        if now >= self._next_tick and not self.holding:
             self._next_tick = now + self.tick_s
             self.tick()
         if now >= self._next_heartbeat:
@@ -130,6 +148,8 @@ class Command(BaseCommand):
         if now >= self._next_refresh:
             self._next_refresh = now + REFRESH_S
             self.refresh_subscriptions()
+        if self.session_lost is not None and now >= self.session_lost[1]:
+            self.recover_lost_session()
 
     def drain(self, *, block: bool) -> list:
         items = []
@@ -163,6 +183,8 @@ class Command(BaseCommand):
         kind, value = item
         if kind == "state":
             self.broker_state_changed(*value)
+        elif kind == "session":
+            self.session_changed(*value)
         else:
             # handle_message runs each handler in its own savepoint.
             self.handle_payload(value.topic, value.payload)
@@ -182,6 +204,34 @@ class Command(BaseCommand):
                 job()
             except Exception:
                 logger.exception("periodic job %s failed", getattr(job, "__name__", job))
+            finally:
+                close_old_connections()
+
+    def session_changed(self, present: bool, since: float):
+        """The resubscription is acknowledged; without the old session, events may have been lost."""
+        if present:  # the broker kept what came for us meanwhile: it is on its way
+            if self.session_lost is None and (self.connection is None or self.connection.connected):
+                self.holding = False
+            return
+        # After a second loss within the grace, the later resubscription bounds both.
+        self.session_lost = (since, time.monotonic() + settings.LISTENER_SESSION_LOSS_GRACE_S)
+        logger.warning(
+            "the broker had no session for %s: events before %s may be lost; recovering in %g s",
+            self.client_id,
+            time.strftime("%H:%M:%S", time.localtime(since)),
+            settings.LISTENER_SESSION_LOSS_GRACE_S,
+        )
+
+    def recover_lost_session(self):
+        since, _ = self.session_lost
+        self.session_lost = None
+        self.holding = False
+        before = dt.datetime.fromtimestamp(since, tz=dt.UTC)
+        for job in uplinks.session_lost_jobs():
+            try:
+                job(before)
+            except Exception:
+                logger.exception("session-lost job %s failed", getattr(job, "__name__", job))
             finally:
                 close_old_connections()
 
