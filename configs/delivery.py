@@ -18,7 +18,10 @@ side by side (the task waits for both). The network server's sent can only follo
 downlink's round trip through the broker, the network server and the listener, so
 the browser sees published first. If the broker does not take the message, the row
 goes back to queued with the error as its reason and its next attempt reserved in
-the gateway's schedule, until the attempts run out.
+the gateway's schedule, until the attempts run out. If the broker may still have it (paho
+took it and re-sends it after reconnecting; or only the PUBACK was lost), the next attempt
+goes under a fresh downlink id: the network server answers one id once, and the answer to
+the first may be lost (below).
 
 A broker that loses the listener's session (a restart without persistence, a crash,
 a fail-over) drops every event published between its return and the listener's
@@ -137,11 +140,11 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
         try:
             (connection or get_connection()).publish(topic, message, qos=1)
         except BrokerUnavailable as exc:
-            refused = str(exc)
+            refused, handed_over = str(exc), exc.handed_over
         else:
             return Attempt("published")
     # Outside the block: the published event is out before the retry or failure event.
-    return _publish_failed(row, now, refused)
+    return _publish_failed(row, now, refused, fresh_id=handed_over)
 
 
 # The claim in SQL, as the ORM would write ``filter(pk=…, state=queued,
@@ -177,7 +180,14 @@ def backoff(attempts: int) -> dt.timedelta:
     return dt.timedelta(seconds=min(seconds, settings.DELIVERY_RETRY_BACKOFF_MAX_S))
 
 
-def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str) -> Attempt:
+def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str, *, fresh_id: bool = False) -> Attempt:
+    """Back to queued for another attempt (or failed after the last).
+
+    ``fresh_id``: the message may still reach the network server (paho re-sends it after
+    reconnecting), whose answer may be lost with the listener's session and which never
+    answers one id twice: the next attempt goes under a new downlink id, so it cannot be
+    taken for a duplicate of the first. An answer to the old id then matches nothing.
+    """
     attempts = row.attempts + 1
     claimed = NodeConfiguration.objects.filter(pk=row.pk, state=State.PUBLISHED, published_at=claimed_at)
     testbed = row.node.testbed
@@ -204,6 +214,8 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
         reason = (
             f"broker unreachable; attempt {attempts + 1} of {settings.DELIVERY_MAX_ATTEMPTS} at {_local(slot.send_at)}"
         )
+        ids = {"downlink_id": uuid.uuid4()} if fresh_id else {}
+        renamed = {"downlink_id": str(ids["downlink_id"]), "previous_downlink_id": str(row.downlink_id)} if ids else {}
         if not claimed.update(
             state=State.QUEUED,
             published_at=None,
@@ -211,6 +223,7 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
             reason=reason,
             expected_send_at=slot.send_at,
             airtime_ms=slot.airtime_ms,
+            **ids,
         ):
             return Attempt("skipped", detail="changed meanwhile")  # e.g. a txack proved it went out after all
         emit(
@@ -218,7 +231,10 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
             "delivery.retry",
             f"{row.describe_light()} for {_who(row)} not published ({error}); next attempt at {_local(slot.send_at)}.",
             level=Level.WARNING,
-            data=_data(row, State.QUEUED, reason=reason, next_attempt_at=slot.send_at.isoformat(), attempts=attempts),
+            data={
+                **_data(row, State.QUEUED, reason=reason, next_attempt_at=slot.send_at.isoformat(), attempts=attempts),
+                **renamed,
+            },
         )
     return Attempt("retry", retry_at=slot.send_at, detail=error)
 

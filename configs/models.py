@@ -58,7 +58,9 @@ class NodeConfiguration(models.Model):
     generates. The state moves only forward, by conditional UPDATEs, each
     stamping its own time (one exception: a publish the broker never accepted
     puts the row back to queued, with the error in ``reason`` and a new
-    ``expected_send_at`` for the next attempt).
+    ``expected_send_at`` for the next attempt; and a new ``downlink_id`` when the
+    first may still reach the network server or its answer was lost with the
+    listener's broker session, see ``configs.delivery``).
 
     ``expected_send_at`` is when the downlink is planned to leave for the network
     server, paced by the gateway's duty cycle (``configs.pacing``);

@@ -14,6 +14,7 @@ from configs.services import create_configuration
 from configs.tests.test_tasks import RecordingBroker
 from configs.tests.test_uplinks import report, send
 from nodes import uplinks as node_uplinks
+from vlp_site.mqtt import BrokerUnavailable
 from vlp_site.trace.models import TraceEvent
 
 
@@ -103,3 +104,33 @@ def test_a_row_whose_node_has_a_later_configuration_fails_instead_of_undoing_it(
 
 def test_the_listener_job_is_registered():
     assert uplinks.recover_lost_session in node_uplinks.session_lost_jobs()
+
+
+class UncertainBroker:
+    """A publish paho took but the broker never acknowledged: paho re-sends it after reconnecting."""
+
+    def __init__(self, handed_over):
+        self.handed_over = handed_over
+
+    def publish(self, topic, payload, *, qos=1, retain=False, timeout=None):
+        raise BrokerUnavailable("no acknowledgement in time", handed_over=self.handed_over)
+
+
+def test_a_retry_after_a_publish_of_unknown_fate_goes_under_a_fresh_id(configuration, scheduled):
+    # The old id may still reach the network server, whose txack may be lost and which
+    # would take a retry under the same id for a duplicate, never answered.
+    row = configuration.node_configurations.select_related("node").get(position=0)
+    old_id = row.downlink_id
+    assert delivery.publish(row.pk, connection=UncertainBroker(True)).outcome == "retry"
+    row.refresh_from_db()
+    assert row.state == State.QUEUED and row.downlink_id != old_id
+    event = TraceEvent.objects.get(kind="delivery.retry")
+    assert (event.data["downlink_id"], event.data["previous_downlink_id"]) == (str(row.downlink_id), str(old_id))
+    # paho's copy of the first attempt arrives after all: its txack matches nothing, the retry goes on.
+    assert txack(row, old_id).status == "unknown_downlink"
+
+
+def test_a_retry_after_a_publish_that_never_left_keeps_its_id(configuration, scheduled):
+    row = configuration.node_configurations.get(position=0)
+    assert delivery.publish(row.pk, connection=UncertainBroker(False)).outcome == "retry"
+    assert NodeConfiguration.objects.get(pk=row.pk).downlink_id == row.downlink_id

@@ -45,7 +45,16 @@ CONNECTING = "connecting"
 
 
 class BrokerUnavailable(Exception):
-    """The broker did not take the message: not connected, or no PUBACK in time."""
+    """The broker did not take the message: not connected, or no PUBACK in time.
+
+    ``handed_over``: paho has the message and may still deliver it (it re-sends an
+    unacknowledged QoS 1 publish after reconnecting, and the broker may have had it
+    and only its PUBACK was lost): the message's fate is unknown, not "not sent".
+    """
+
+    def __init__(self, message: str, *, handed_over: bool = False):
+        super().__init__(message)
+        self.handed_over = handed_over
 
 
 @dataclass(frozen=True)
@@ -184,16 +193,22 @@ class BrokerConnection:
         if not self.connected:
             raise BrokerUnavailable(f"not connected to the MQTT broker at {self.address.display}")
         info = self.client.publish(topic, payload, qos=qos, retain=retain)
+        # paho keeps a QoS 1/2 message it could not send (no connection) and sends it on reconnect.
+        kept = qos > 0 and info.rc != mqtt.MQTT_ERR_QUEUE_SIZE
         if info.rc != mqtt.MQTT_ERR_SUCCESS:
-            raise BrokerUnavailable(f"the MQTT broker did not take the message: {mqtt.error_string(info.rc)}")
+            raise BrokerUnavailable(
+                f"the MQTT broker did not take the message: {mqtt.error_string(info.rc)}", handed_over=kept
+            )
         if qos == 0:
             return
         try:
             info.wait_for_publish(self.publish_timeout_s if timeout is None else timeout)
         except (RuntimeError, ValueError) as exc:
-            raise BrokerUnavailable(f"the MQTT broker did not take the message: {exc}") from None
+            raise BrokerUnavailable(f"the MQTT broker did not take the message: {exc}", handed_over=kept) from None
         if not info.is_published():
-            raise BrokerUnavailable(f"no acknowledgement from the MQTT broker at {self.address.display} in time")
+            raise BrokerUnavailable(
+                f"no acknowledgement from the MQTT broker at {self.address.display} in time", handed_over=True
+            )
 
     # --- subscribing
 

@@ -3,8 +3,9 @@
 from types import SimpleNamespace
 
 import paho.mqtt.client as mqtt
+import pytest
 
-from vlp_site.mqtt.connection import BrokerAddress, BrokerConnection
+from vlp_site.mqtt.connection import BrokerAddress, BrokerConnection, BrokerUnavailable
 
 
 class FakeClient:
@@ -51,3 +52,15 @@ def test_without_subscriptions_the_session_is_reported_at_the_connect():
     broker = connection(sessions)
     broker._handle_connect(FakeClient(), None, mqtt.ConnectFlags(session_present=False), OK, None)
     assert sessions == [False]
+
+
+def test_a_publish_that_paho_keeps_for_later_is_of_unknown_fate_one_refused_at_once_is_not(monkeypatch):
+    broker = connection([])
+    with pytest.raises(BrokerUnavailable) as refused:
+        broker.publish("t", b"x")
+    assert refused.value.handed_over is False  # not connected: paho never saw it
+    monkeypatch.setattr(BrokerConnection, "connected", property(lambda self: True))
+    # The connection dropped between the check and the publish: paho keeps the QoS 1 message.
+    with pytest.raises(BrokerUnavailable) as kept:
+        broker.publish("t", b"x", qos=1)
+    assert kept.value.handed_over is True
