@@ -273,6 +273,11 @@ def _matches(row: NodeConfiguration, report: codec.ConfigReport) -> bool:
     return True
 
 
+def _frequency_gap(row: NodeConfiguration, report: codec.ConfigReport) -> int:
+    """How far (mHz) the achieved frequency is from the row's requested one."""
+    return abs((row.frequency_hz or 0) * 1000 - report.achieved_frequency_mhz) if row.frequency_hz else 0
+
+
 def _reported(report: codec.ConfigReport) -> str:
     hz = report.achieved_frequency_mhz / 1000
     if report.modulation == codec.Modulation.PWM:
@@ -309,7 +314,10 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
         return "unexpected"
     row = pending[0]
     if report.result == codec.ReportResult.APPLIED:
-        row = next((candidate for candidate in pending if _matches(candidate, report)), row)
+        # Of the rows whose light it shows, the one whose frequency is nearest the achieved
+        # one (the oldest of equals): with a report lost, two rows of one duty cycle are pending.
+        candidates = [candidate for candidate in pending if _matches(candidate, report)]
+        row = min(candidates, key=lambda candidate: _frequency_gap(candidate, report)) if candidates else row
     if not event_id and not (report.result == codec.ReportResult.APPLIED and _matches(row, report)):
         # A report the network server gave no id cannot be told from a replayed or forged
         # one: it may only confirm the downlink whose light it shows, never fail a row.

@@ -121,6 +121,21 @@ def test_reports_are_matched_to_the_pending_row_whose_light_they_show(testbed, u
     assert (row_a.state, row_b.state) == (State.PUBLISHED, State.APPLIED)
 
 
+def test_of_two_pending_rows_of_one_duty_cycle_a_report_applies_the_one_of_its_frequency(testbed, users, nodes):
+    # The first one's report was lost (a broker restart): the second's must not be taken for it.
+    operator = users["operator"]
+    a, b = (
+        create_configuration(
+            testbed=testbed, user=operator, modulation="pwm", nodes=nodes[:1], frequency_hz=hz, duty_cycle_pct=40
+        )
+        for hz in (1349, 1449)
+    )
+    row_a, row_b = published(a), published(b)
+    report(row_b, dedup="r-b")
+    row_a.refresh_from_db(), row_b.refresh_from_db()
+    assert (row_a.state, row_b.state) == (State.PUBLISHED, State.APPLIED)
+
+
 @pytest.mark.parametrize(
     ("result", "duty"), [(codec.ReportResult.APPLIED, 20), (codec.ReportResult.OUT_OF_RANGE, None)]
 )
