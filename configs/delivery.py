@@ -570,7 +570,8 @@ def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -
             for row in superseded:
                 _fail(
                     row,
-                    "its outcome was lost with the broker's session, and a later configuration of the node replaced it",
+                    "outcome unknown: its answer was lost with the broker's session, and a later configuration "
+                    "of the node replaced it",
                     from_states=(row.state,),
                 )
             rows = [row for row in rows if row not in superseded]
