@@ -224,13 +224,14 @@ def test_a_lost_session_runs_the_session_lost_jobs_once_after_the_grace(listener
     assert listener.session_lost is None
     resubscribed = time.time()
     listener.process([("session", (False, resubscribed))])
+    assert listener.holding  # the timeouts wait too, even without a disconnect seen first
     listener.step()
     assert ran == []  # late events may still come
     time.sleep(0.25)
     listener.step()
     listener.step()
     assert [moment.timestamp() for moment in ran] == [pytest.approx(resubscribed)]
-    assert ran[0].tzinfo is not None and listener.session_lost is None
+    assert ran[0].tzinfo is not None and listener.session_lost is None and not listener.holding
 
 
 def test_a_failing_session_lost_job_does_not_stop_the_others(listener, monkeypatch, settings, db):

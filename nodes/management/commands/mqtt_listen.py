@@ -215,6 +215,7 @@ class Command(BaseCommand):
             return
         # After a second loss within the grace, the later resubscription bounds both.
         self.session_lost = (since, time.monotonic() + settings.LISTENER_SESSION_LOSS_GRACE_S)
+        self.holding = True
         logger.warning(
             "the broker had no session for %s: events before %s may be lost; recovering in %g s",
             self.client_id,
