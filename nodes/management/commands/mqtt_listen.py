@@ -226,7 +226,7 @@ class Command(BaseCommand):
     def recover_lost_session(self):
         since, _ = self.session_lost
         self.session_lost = None
-        self.holding = False
+        self.holding = self.connection is not None and not self.connection.connected  # gone again meanwhile
         before = dt.datetime.fromtimestamp(since, tz=dt.UTC)
         for job in uplinks.session_lost_jobs():
             try:
