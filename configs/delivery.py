@@ -18,7 +18,22 @@ side by side (the task waits for both). The network server's sent can only follo
 downlink's round trip through the broker, the network server and the listener, so
 the browser sees published first. If the broker does not take the message, the row
 goes back to queued with the error as its reason and its next attempt reserved in
-the gateway's schedule, until the attempts run out.
+the gateway's schedule, until the attempts run out. If the broker may still have it (paho
+took it and re-sends it after reconnecting; or only the PUBACK was lost), the next attempt
+goes under a fresh downlink id: the network server answers one id once, and the answer to
+the first may be lost (below).
+
+A broker that loses the listener's session (a restart without persistence, a crash,
+a fail-over) drops every event published between its return and the listener's
+resubscription: the network server re-sends what it had in flight or queued as soon as
+it is back, often before the listener. The downlinks those events were about went
+out, but their rows would wait for a txack or a report that never comes, and fail.
+So when the listener finds its session gone, every row published or sent before its
+resubscription that is still waiting a grace period later is published again
+(``recover_lost_outcomes``) under a fresh downlink id — the network server keeps one
+queue item per id and may never answer the old one again — in a new slot; a late
+event of the old id then matches nothing. A row whose node has a later configuration
+fails instead: published again it would come after, and undo, the later one.
 """
 
 from __future__ import annotations
@@ -32,6 +47,7 @@ from dataclasses import dataclass
 from django.conf import settings
 from django.db import IntegrityError, transaction
 from django.db import connection as database
+from django.db.models import Q
 from django.utils import timezone
 
 from configs import codec, pacing
@@ -119,11 +135,11 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
         try:
             (connection or get_connection()).publish(topic, message, qos=1)
         except BrokerUnavailable as exc:
-            refused = str(exc)
+            refused, handed_over = str(exc), exc.handed_over
         else:
             return Attempt("published")
     # Outside the block: the published event is out before the retry or failure event.
-    return _publish_failed(row, now, refused)
+    return _publish_failed(row, now, refused, fresh_id=handed_over)
 
 
 def _claim_sql() -> str:
@@ -174,7 +190,14 @@ def backoff(attempts: int) -> dt.timedelta:
     return dt.timedelta(seconds=min(seconds, settings.DELIVERY_RETRY_BACKOFF_MAX_S))
 
 
-def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str) -> Attempt:
+def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str, *, fresh_id: bool = False) -> Attempt:
+    """Back to queued for another attempt (or failed after the last).
+
+    ``fresh_id``: the message may still reach the network server (paho re-sends it after
+    reconnecting), whose answer may be lost with the listener's session and which never
+    answers one id twice: the next attempt goes under a new downlink id, so it cannot be
+    taken for a duplicate of the first. An answer to the old id then matches nothing.
+    """
     attempts = row.attempts + 1
     claimed = NodeConfiguration.objects.filter(pk=row.pk, state=State.PUBLISHED, published_at=claimed_at)
     testbed = row.node.testbed
@@ -201,6 +224,8 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
         reason = (
             f"broker unreachable; attempt {attempts + 1} of {settings.DELIVERY_MAX_ATTEMPTS} at {_local(slot.send_at)}"
         )
+        ids = {"downlink_id": uuid.uuid4()} if fresh_id else {}
+        renamed = {"downlink_id": str(ids["downlink_id"]), "previous_downlink_id": str(row.downlink_id)} if ids else {}
         if not claimed.update(
             state=State.QUEUED,
             published_at=None,
@@ -208,6 +233,7 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
             reason=reason,
             expected_send_at=slot.send_at,
             airtime_ms=slot.airtime_ms,
+            **ids,
         ):
             return Attempt("skipped", detail="changed meanwhile")  # e.g. a txack proved it went out after all
         emit(
@@ -215,7 +241,10 @@ def _publish_failed(row: NodeConfiguration, claimed_at: dt.datetime, error: str)
             "delivery.retry",
             f"{row.describe_light()} for {_who(row)} not published ({error}); next attempt at {_local(slot.send_at)}.",
             level=Level.WARNING,
-            data=_data(row, State.QUEUED, reason=reason, next_attempt_at=slot.send_at.isoformat(), attempts=attempts),
+            data={
+                **_data(row, State.QUEUED, reason=reason, next_attempt_at=slot.send_at.isoformat(), attempts=attempts),
+                **renamed,
+            },
         )
     return Attempt("retry", retry_at=slot.send_at, detail=error)
 
@@ -254,6 +283,11 @@ def _matches(row: NodeConfiguration, report: codec.ConfigReport) -> bool:
     return True
 
 
+def _frequency_gap(row: NodeConfiguration, report: codec.ConfigReport) -> int:
+    """How far (mHz) the achieved frequency is from the row's requested one."""
+    return abs((row.frequency_hz or 0) * 1000 - report.achieved_frequency_mhz) if row.frequency_hz else 0
+
+
 def _reported(report: codec.ConfigReport) -> str:
     hz = report.achieved_frequency_mhz / 1000
     if report.modulation == codec.Modulation.PWM:
@@ -290,7 +324,10 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
         return "unexpected"
     row = pending[0]
     if report.result == codec.ReportResult.APPLIED:
-        row = next((candidate for candidate in pending if _matches(candidate, report)), row)
+        # Of the rows whose light it shows, the one whose frequency is nearest the achieved
+        # one (the oldest of equals): with a report lost, two rows of one duty cycle are pending.
+        candidates = [candidate for candidate in pending if _matches(candidate, report)]
+        row = min(candidates, key=lambda candidate: _frequency_gap(candidate, report)) if candidates else row
     if not event_id and not (report.result == codec.ReportResult.APPLIED and _matches(row, report)):
         # A report the network server gave no id cannot be told from a replayed or forged
         # one: it may only confirm the downlink whose light it shows, never fail a row.
@@ -505,6 +542,85 @@ def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.dateti
                     f"{_local(slots[0].send_at)}.",
                     level=Level.WARNING,
                     data={"node_configurations": [pk for pk, _ in again[-moved:]]},
+                )
+    return again
+
+
+# --- after the broker lost the listener's session
+
+
+def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -> list[tuple[int, dt.datetime]]:
+    """Publish again the rows whose outcome may have been dropped with a lost listener session.
+
+    ``before``: when the listener's resubscription was acknowledged; rows published (or
+    sent) before then and still published or sent may have had their txack or report
+    dropped. Returns ``(pk, expected_send_at)`` of the rows to enqueue again.
+    """
+    now = now or timezone.now()
+    at_risk = (
+        NodeConfiguration.objects.filter(state__in=(State.PUBLISHED, State.SENT))
+        .filter(Q(published_at__lt=before) | Q(published_at__isnull=True, sent_at__lt=before))
+        .select_related("node__testbed")
+        .order_by("published_at", "pk")[:5000]
+    )
+    by_testbed: dict[int, list[NodeConfiguration]] = {}
+    for row in at_risk:
+        by_testbed.setdefault(row.node.testbed_id, []).append(row)
+    again: list[tuple[int, dt.datetime]] = []
+    for rows in by_testbed.values():
+        testbed = rows[0].node.testbed
+        with transaction.atomic():
+            pacing.lock_schedule(testbed)
+            replaced = set(
+                NodeConfiguration.objects.filter(node_id__in={row.node_id for row in rows})
+                .exclude(state=State.FAILED)
+                .values_list("node_id", "pk")
+            )
+            superseded = [row for row in rows if any(n == row.node_id and pk > row.pk for n, pk in replaced)]
+            for row in superseded:
+                _fail(
+                    row,
+                    "outcome unknown: its answer was lost with the broker's session, and a later configuration "
+                    "of the node replaced it",
+                    from_states=(row.state,),
+                )
+            rows = [row for row in rows if row not in superseded]
+            if not rows:
+                continue
+            slots = pacing.plan(testbed, [len(bytes(row.payload)) for row in rows])
+            republished = []
+            for row, slot in zip(rows, slots, strict=True):
+                fresh = uuid.uuid4()
+                reason = f"outcome lost with the broker's session; published again at {_local(slot.send_at)}"
+                if NodeConfiguration.objects.filter(
+                    pk=row.pk, state=row.state, published_at=row.published_at, downlink_id=row.downlink_id
+                ).update(
+                    state=State.QUEUED,
+                    downlink_id=fresh,
+                    published_at=None,
+                    sent_at=None,
+                    attempts=row.attempts + 1,
+                    reason=reason,
+                    expected_send_at=slot.send_at,
+                    airtime_ms=slot.airtime_ms,
+                ):
+                    again.append((row.pk, slot.send_at))
+                    republished.append(
+                        {
+                            "node_configuration": row.pk,
+                            "was": row.state,
+                            "downlink_id": str(fresh),
+                            "previous_downlink_id": str(row.downlink_id),
+                        }
+                    )
+            if republished:
+                emit(
+                    testbed,
+                    "delivery.republished",
+                    f"The broker lost the listener's session: {len(republished)} downlink(s) whose outcome may have "
+                    f"been dropped are published again from {_local(slots[0].send_at)}.",
+                    level=Level.WARNING,
+                    data={"node_configurations": republished, "state": State.QUEUED},
                 )
     return again
 

@@ -43,7 +43,8 @@ from nodes.models import Node, Testbed
 spec = json.loads(input())
 user = get_user_model().objects.create_user("operator", password="it-operator")
 token = Token.objects.create(user=user).key
-staff = get_user_model().objects.create_user("it-staff", password="it-staff", is_staff=True)
+# The harness's own probe of where listeners run (GET /api/v1/broker/ names them to staff only).
+staff = get_user_model().objects.create_user("harness", password="it-harness", is_staff=True)
 out = {"token": token, "staff_token": Token.objects.create(user=staff).key, "testbeds": {}}
 for tb in spec["testbeds"]:
     testbed = Testbed.objects.create(name=tb["slug"], slug=tb["slug"], application_id=tb["slug"],
