@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from delivery_bench import post_to_downlink  # noqa: E402
 
-from simulator.harness import Platform, missing_services  # noqa: E402
+from simulator.harness import Platform, exit_unless_services  # noqa: E402
 
 LIST_NODES = 1000
 CLIENTS = 50
@@ -194,10 +194,7 @@ def main() -> None:
     unknown = set(parts) - set(PARTS)
     if unknown:
         parser.error(f"unknown parts: {', '.join(sorted(unknown))}")
-    missing = missing_services()
-    if missing:
-        print(json.dumps({"error": "services missing", "missing": missing}))
-        sys.exit(2)
+    exit_unless_services()
     platform = Platform(
         [
             {"slug": "bench-fast", "region": "US915", "dr": 13, "nodes": 200, "eui_prefix": "70b3d57e10"},

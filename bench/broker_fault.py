@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import psycopg  # noqa: E402
 
-from simulator.harness import Platform, missing_services, wait_until  # noqa: E402
+from simulator.harness import Platform, exit_unless_services, wait_until  # noqa: E402
 
 SLUG = "bench-fault"
 TERMINAL = ("applied", "failed")
@@ -182,7 +182,7 @@ def main() -> None:
     parser.add_argument("--timeout-s", type=float, default=20.0, help="DELIVERY_SEND/REPORT_TIMEOUT_S of the run.")
     parser.add_argument("--broker-log", default="", help="Keep the broker's packet log (and the processes' logs) here.")
     args = parser.parse_args()
-    missing = missing_services()
+    missing = exit_unless_services()
     if missing:
         sys.exit("services missing: " + "; ".join(missing))
     result = run(args.downlinks, args.configurations, args.kill_s, args.timeout_s, args.kill_at, args.broker_log)

@@ -37,7 +37,7 @@ from chirpstack_api import integration  # noqa: E402
 from google.protobuf import json_format  # noqa: E402
 from paho.mqtt.enums import CallbackAPIVersion  # noqa: E402
 
-from simulator.harness import Platform, missing_services, wait_until  # noqa: E402
+from simulator.harness import Platform, exit_unless_services, wait_until  # noqa: E402
 
 LATENCY_SAMPLES = 300
 WARM_UP = 20
@@ -222,10 +222,7 @@ def main() -> None:
     unknown = set(parts) - set(PARTS)
     if unknown:
         parser.error(f"unknown parts: {', '.join(sorted(unknown))}")
-    missing = missing_services()
-    if missing:
-        print(json.dumps({"error": "services missing", "missing": missing}))
-        sys.exit(2)
+    exit_unless_services()
     platform = Platform(
         [
             {"slug": "bench-fast", "region": "US915", "dr": 13, "nodes": 200, "eui_prefix": "70b3d57e10"},

@@ -518,11 +518,8 @@ def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.dateti
         .select_related("node__testbed")
         .order_by("expected_send_at", "pk")[:1000]
     )
-    by_testbed: dict[int, list[NodeConfiguration]] = {}
-    for row in lost:
-        by_testbed.setdefault(row.node.testbed_id, []).append(row)
     again: list[tuple[int, dt.datetime]] = []
-    for rows in by_testbed.values():
+    for rows in _by_testbed(lost):
         testbed = rows[0].node.testbed
         with transaction.atomic():
             pacing.lock_schedule(testbed)
@@ -546,6 +543,14 @@ def reschedule_lost(now: dt.datetime | None = None) -> list[tuple[int, dt.dateti
     return again
 
 
+def _by_testbed(rows: Iterable[NodeConfiguration]) -> list[list[NodeConfiguration]]:
+    """Rows (with ``node__testbed`` selected) grouped by testbed, each group in the given order."""
+    groups: dict[int, list[NodeConfiguration]] = {}
+    for row in rows:
+        groups.setdefault(row.node.testbed_id, []).append(row)
+    return list(groups.values())
+
+
 # --- after the broker lost the listener's session
 
 
@@ -563,11 +568,8 @@ def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -
         .select_related("node__testbed")
         .order_by("published_at", "pk")[:5000]
     )
-    by_testbed: dict[int, list[NodeConfiguration]] = {}
-    for row in at_risk:
-        by_testbed.setdefault(row.node.testbed_id, []).append(row)
     again: list[tuple[int, dt.datetime]] = []
-    for rows in by_testbed.values():
+    for rows in _by_testbed(at_risk):
         testbed = rows[0].node.testbed
         with transaction.atomic():
             pacing.lock_schedule(testbed)

@@ -99,6 +99,14 @@ def missing_services() -> list[str]:
     return missing
 
 
+def exit_unless_services() -> None:
+    """For a bench: print why it cannot run (JSON, as benches print) and exit 2, unless it can."""
+    missing = missing_services()
+    if missing:
+        print(json.dumps({"error": "services missing", "missing": missing}))
+        sys.exit(2)
+
+
 def admin_database_url() -> str:
     """Where to create the test database: INTEGRATION_DATABASE_URL, else DATABASE_URL's server, else local."""
     if os.environ.get("INTEGRATION_DATABASE_URL"):

@@ -1,9 +1,21 @@
 """Fixtures shared by the delivery tests of the configs app."""
 
+import os
+
 import pytest
 
 from configs import tasks
 from configs.services import create_configuration
+from simulator.harness import missing_services
+
+
+def require_integration_services() -> None:
+    """Skip a test of the real parts where they are missing; in CI, where they must be there, fail."""
+    missing = missing_services()
+    if missing:
+        if os.environ.get("CI"):
+            pytest.fail("integration services missing in CI: " + "; ".join(missing))
+        pytest.skip("integration services missing: " + "; ".join(missing))
 
 
 @pytest.fixture

@@ -7,12 +7,12 @@ transmission acknowledgement" (``bench/broker_fault.py`` measures the same at 1 
 """
 
 import collections
-import os
 import time
 
 import pytest
 
-from simulator.harness import Platform, missing_services, wait_until
+from configs.tests.conftest import require_integration_services
+from simulator.harness import Platform, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -21,11 +21,7 @@ NODES = 150
 
 @pytest.fixture(scope="module")
 def platform():
-    missing = missing_services()
-    if missing:
-        if os.environ.get("CI"):
-            pytest.fail("integration services missing in CI: " + "; ".join(missing))
-        pytest.skip("integration services missing: " + "; ".join(missing))
+    require_integration_services()
     running = Platform(
         # US915 DR13: downlinks paced about 63 ms apart, 150 take about ten seconds.
         [{"slug": "it-fault", "region": "US915", "dr": 13, "nodes": NODES, "eui_prefix": "70b3d57ee0"}],

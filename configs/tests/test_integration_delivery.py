@@ -6,7 +6,6 @@ console, and the MQTT broker. Without the services they skip — except in CI, w
 """
 
 import json
-import os
 import random
 import threading
 import time
@@ -17,7 +16,8 @@ import pytest
 from paho.mqtt.enums import CallbackAPIVersion
 from websockets.sync.client import connect
 
-from simulator.harness import Platform, downlink_json, missing_services, wait_until
+from configs.tests.conftest import require_integration_services
+from simulator.harness import Platform, downlink_json, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -26,11 +26,7 @@ TERMINAL = {"applied", "failed"}
 
 @pytest.fixture(scope="module")
 def platform():
-    missing = missing_services()
-    if missing:
-        if os.environ.get("CI"):
-            pytest.fail("integration services missing in CI: " + "; ".join(missing))
-        pytest.skip("integration services missing: " + "; ".join(missing))
+    require_integration_services()
     running = Platform(
         # US915 DR13 (SF7/500 kHz): downlinks 13 ms on air and no duty-cycle rule, so a
         # 50-node configuration is through in about three seconds.
