@@ -68,7 +68,7 @@ def test_an_unreachable_robot_is_a_clear_error():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]  # closed again when the block ends: nobody listens
-    with pytest.raises(RobotError, match="cannot reach the robot"):
+    with pytest.raises(RobotError, match="no answer from the robot within 1.0 s"):
         RobotClient(f"http://127.0.0.1:{port}", timeout=1.0).get_pose()
 
 
@@ -77,7 +77,8 @@ def test_a_robot_that_never_answers_times_out():
         listener.bind(("127.0.0.1", 0))
         listener.listen(1)  # accepts the connection, never answers
         port = listener.getsockname()[1]
-        with pytest.raises(RobotError, match="no answer within 0.3 s"):
+        # The same words as for a closed port: an error does not tell what listens where.
+        with pytest.raises(RobotError, match="no answer from the robot within 0.3 s"):
             RobotClient(f"http://127.0.0.1:{port}", timeout=0.3).fetch_frame()
 
 
