@@ -7,6 +7,7 @@ from nodes.access import visible_testbed_with_role, visible_testbeds, visible_te
 from nodes.choices import Role
 from nodes.eui import normalize_eui
 from nodes.models import APPLICATION_ID_IN_USE, Membership, Node, Testbed
+from vlp_site.validators import TextSlugRelatedField
 
 
 class EUISerializerField(serializers.CharField):
@@ -27,7 +28,7 @@ class EUISerializerField(serializers.CharField):
 
 
 @extend_schema_field(OpenApiTypes.STR)
-class VisibleTestbedField(serializers.SlugRelatedField):
+class VisibleTestbedField(TextSlugRelatedField):
     """A testbed named by slug, among those the requesting user may see.
 
     ``with_role``: the testbed comes with the user's role in it (``has_role`` then
@@ -48,9 +49,8 @@ class VisibleTestbedField(serializers.SlugRelatedField):
         # The testbed with the user's role in one query (the write checks the role next).
         # A slug is text (a number is taken as its digits, as the ORM takes it) and has no
         # NUL, which PostgreSQL would refuse with an error instead of finding nothing.
-        if isinstance(data, bool) or not isinstance(data, str | int):
-            self.fail("invalid")
-        testbed = None if "\x00" in str(data) else visible_testbed_with_role(self.context["request"].user, str(data))
+        self.refuse_impossible(data)
+        testbed = visible_testbed_with_role(self.context["request"].user, str(data))
         if testbed is None:
             self.fail("does_not_exist", slug_name=self.slug_field, value=str(data))
         return testbed
@@ -89,7 +89,7 @@ class TestbedSerializer(serializers.ModelSerializer):
 
 
 class MemberSerializer(serializers.ModelSerializer):
-    username = serializers.SlugRelatedField(
+    username = TextSlugRelatedField(
         source="user", slug_field="username", queryset=get_user_model().objects.filter(is_active=True)
     )
     role = serializers.ChoiceField(choices=Role.choices)
