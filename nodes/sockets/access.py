@@ -110,6 +110,18 @@ class TestbedSocket(AsyncJsonWebsocketConsumer):
         await self.close(code=CLOSE_NOT_ALLOWED)
         return False
 
+    async def receive(self, text_data=None, bytes_data=None, **kwargs):
+        # A frame that is not JSON text is the client's error, answered; it must not end the socket.
+        if text_data is None:
+            await self.send_json({"type": "error", "message": "send JSON in text frames"})
+            return
+        try:
+            content = await self.decode_json(text_data)
+        except (ValueError, RecursionError):
+            await self.send_json({"type": "error", "message": "not valid JSON"})
+            return
+        await self.receive_json(content, **kwargs)
+
     async def access_changed(self, message):
         await self.still_allowed()
 

@@ -171,3 +171,14 @@ async def test_an_unknown_websocket_path_is_closed_as_not_found():
     communicator = connect("/ws/nowhere/", member_token)
     connected, code = await communicator.connect()
     assert (connected, code) == (False, 4404)
+
+
+@pytest.mark.parametrize("frame", [{"text": "not json"}, {"text": "[" * 100_000}, {"bytes": b"\x00"}])
+async def test_a_frame_that_is_not_json_is_answered_and_the_socket_stays(frame):
+    _, member_token, _ = await setup_world()
+    communicator = await _connected("/ws/testbeds/lab-a/trace/", member_token)
+    await communicator.send_input({"type": "websocket.receive", **frame})
+    assert (await communicator.receive_json_from())["type"] == "error"
+    await communicator.send_json_to({"type": "ping"})
+    assert await communicator.receive_json_from() == {"type": "pong"}
+    await communicator.disconnect()
