@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from django.conf import settings
 from django.db import IntegrityError, transaction
 from django.db import connection as database
-from django.db.models import Q
+from django.db.models import Max, Q
 from django.utils import timezone
 
 from configs import codec, pacing
@@ -285,7 +285,7 @@ def _matches(row: NodeConfiguration, report: codec.ConfigReport) -> bool:
 
 def _frequency_gap(row: NodeConfiguration, report: codec.ConfigReport) -> int:
     """How far (mHz) the achieved frequency is from the row's requested one."""
-    return abs((row.frequency_hz or 0) * 1000 - report.achieved_frequency_mhz) if row.frequency_hz else 0
+    return abs(row.frequency_hz * 1000 - report.achieved_frequency_mhz) if row.frequency_hz else 0
 
 
 def _reported(report: codec.ConfigReport) -> str:
@@ -573,12 +573,15 @@ def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -
         testbed = rows[0].node.testbed
         with transaction.atomic():
             pacing.lock_schedule(testbed)
-            replaced = set(
+            # Each node's newest configuration that has not failed: an older row is superseded.
+            newest = dict(
                 NodeConfiguration.objects.filter(node_id__in={row.node_id for row in rows})
                 .exclude(state=State.FAILED)
-                .values_list("node_id", "pk")
+                .values("node_id")
+                .annotate(newest=Max("pk"))
+                .values_list("node_id", "newest")
             )
-            superseded = [row for row in rows if any(n == row.node_id and pk > row.pk for n, pk in replaced)]
+            superseded = [row for row in rows if newest.get(row.node_id, row.pk) > row.pk]
             for row in superseded:
                 _fail(
                     row,
@@ -586,7 +589,7 @@ def recover_lost_outcomes(before: dt.datetime, now: dt.datetime | None = None) -
                     "of the node replaced it",
                     from_states=(row.state,),
                 )
-            rows = [row for row in rows if row not in superseded]
+            rows = [row for row in rows if newest.get(row.node_id, row.pk) <= row.pk]
             if not rows:
                 continue
             slots = pacing.plan(testbed, [len(bytes(row.payload)) for row in rows])
