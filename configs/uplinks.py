@@ -77,8 +77,12 @@ def txack(node: Node, event: Event) -> str:
 
 @uplinks.register(EventKind.ACK)
 def ack(node: Node, event: Event) -> str:
+    # An ack that names no downlink cannot be told from a forged or garbled one: it
+    # must not move (least of all fail) whichever row happens to be pending.
+    if event.downlink_id is None:
+        return "unknown_downlink"
     if event.acknowledged:
-        return delivery.mark_sent(node, event.downlink_id) if event.downlink_id else "handled"
+        return delivery.mark_sent(node, event.downlink_id)
     return delivery.fail_downlink(node, event.downlink_id, "the node did not acknowledge the downlink")
 
 

@@ -167,6 +167,14 @@ def test_a_downlink_the_node_did_not_acknowledge_fails(configuration):
     assert (row.state, row.reason) == (State.FAILED, "the node did not acknowledge the downlink")
 
 
+def test_a_negative_ack_that_names_no_downlink_changes_nothing(configuration):
+    row = published(configuration)
+    assert send(row, "ack", integration.AckEvent(acknowledged=False)).status == "unknown_downlink"
+    assert send(row, "ack", integration.AckEvent(acknowledged=True)).status == "unknown_downlink"
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED
+
+
 def test_a_payload_size_log_fails_the_downlink_it_names_readably(configuration):
     row = published(configuration)
     send(
