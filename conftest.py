@@ -1,5 +1,8 @@
 """Fixtures shared by every app's tests: a testbed, its nodes and a user per role."""
 
+import os
+import shutil
+
 import pytest
 from django.contrib.auth import get_user_model
 from rest_framework.test import APIClient
@@ -8,6 +11,7 @@ from nodes.choices import Role
 from nodes.models import Membership, Node, Testbed
 
 ROLES = ("viewer", "operator", "manager")
+CHROMIUM = "/usr/bin/chromium"  # Debian's Chromium: browser tests download no browser
 
 
 @pytest.fixture(scope="session")
@@ -103,3 +107,33 @@ def client_for():
 @pytest.fixture
 def manager_client(users, client_for):
     return client_for(users[Role.MANAGER])
+
+
+@pytest.fixture
+def page(monkeypatch):
+    """A page in a real Chromium (tests that use it skip or fail where it is missing)."""
+    from playwright.sync_api import sync_playwright
+
+    if not shutil.which(CHROMIUM):
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is missing in CI (apt-get install chromium)")
+        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium)")
+
+    # Playwright's sync API keeps an event loop in this thread; the test's own
+    # database work (fixtures, teardown) is still plain synchronous code.
+    monkeypatch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--no-first-run",
+                "--disable-sync",
+            ],
+        )
+        page = browser.new_page()
+        yield page
+        browser.close()

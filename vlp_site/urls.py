@@ -3,7 +3,6 @@ from django.contrib.auth import views as auth_views
 from django.urls import include, path, re_path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
-from nodes.views import home
 from vlp_site.api import LogoutView, ObtainTokenView, api_not_found
 
 api_v1 = [
@@ -18,7 +17,6 @@ api_v1 = [
 ]
 
 urlpatterns = [
-    path("", home, name="home"),
     path("admin/", admin.site.urls),
     path("accounts/login/", auth_views.LoginView.as_view(), name="login"),
     path("accounts/logout/", auth_views.LogoutView.as_view(), name="logout"),
@@ -26,6 +24,8 @@ urlpatterns = [
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="api-docs"),
     path("api-auth/", include("rest_framework.urls")),
+    # The portal last: its pages are what a person finds at every other path.
+    path("", include("portal.urls")),
 ]
 
 admin.site.site_header = "VLP testbed platform"

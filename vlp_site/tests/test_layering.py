@@ -3,7 +3,7 @@
 The packages form a stack, lowest first: ``vlp_site`` (settings helpers, the API
 plumbing, the trace, MQTT), ``nodes`` (inventory, network servers), ``configs``
 (codec, configurations, delivery), ``detection`` (frames, fingerprints,
-localisation), ``simulator`` (the virtual testbed, which stands in for the lab).
+localisation), ``portal`` (the web pages), ``simulator`` (the virtual testbed, which stands in for the lab).
 A module may import its own package and the packages below it, never one above,
 and no two modules may import each other, even through others or inside a
 function. These tests read every import statement with ``ast`` (function-level
@@ -19,7 +19,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-LAYERS = ["vlp_site", "nodes", "configs", "detection", "simulator"]
+LAYERS = ["vlp_site", "nodes", "configs", "detection", "portal", "simulator"]
 
 # The wiring of the project: Django and Celery must name the apps. Today they do so
 # through strings (INSTALLED_APPS, include("nodes.api.urls")), not imports; these

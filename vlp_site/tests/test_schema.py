@@ -7,8 +7,3 @@ def test_the_openapi_schema_generates_without_a_warning(tmp_path):
     text = out.read_text()
     for path in ("/api/v1/nodes/{dev_eui}/", "/api/v1/configurations/", "/api/v1/trace/", "/api/v1/auth/token/"):
         assert path in text
-
-
-def test_the_home_page_links_the_api_docs_and_the_admin(client):
-    page = client.get("/").content.decode()
-    assert 'href="/api/docs/"' in page and 'href="/admin/"' in page

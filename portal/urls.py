@@ -1,0 +1,16 @@
+from django.urls import include, path
+
+from portal.views.home import home
+from portal.views.overview import overview
+
+app_name = "portal"
+
+# Every page of one testbed lives below testbeds/<slug>/ (names in portal.navigation).
+testbed_pages = [
+    path("", overview, name="overview"),
+]
+
+urlpatterns = [
+    path("", home, name="home"),
+    path("testbeds/<slug:slug>/", include(testbed_pages)),
+]
