@@ -6,7 +6,7 @@ HOST ?= 127.0.0.1
 PORT ?= 8000
 
 .DEFAULT_GOAL := help
-.PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench clean
+.PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench screenshots clean
 
 help: ## Show this help, and the database the targets use
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk -F':.*?## ' '{printf "  \033[36m%-14s\033[0m %s\n", $$1, $$2}'
@@ -54,6 +54,9 @@ test-firmware: ## Host tests, sweep, fuzzing and cross-build of the node firmwar
 
 lint: install-dev ## Check style with ruff
 	$(VENV)/bin/ruff check .
+
+screenshots: install-dev ## Drive Chromium through every portal page; PNGs into docs/screenshots/
+	$(PY) docs/screenshots.py
 
 bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
 	@if [ -f bench/api_bench.py ]; then $(PY) bench/api_bench.py; fi
