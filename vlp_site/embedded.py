@@ -13,6 +13,7 @@ import argparse
 import asyncio
 import logging
 import signal
+import socket
 import threading
 
 
@@ -84,6 +85,44 @@ def run_redis(host: str, port: int) -> None:
         pass
     server.shutdown()
     server.server_close()
+
+
+# What a broker answers once it serves: Redis a PING, an MQTT broker a CONNECT (3.1.1,
+# clean session), which the probe ends with a DISCONNECT. A bare TCP connect would do,
+# but amqtt logs an error for a client that sends nothing.
+_MQTT_PROBE_ID = b"vlp-run-platform-probe"
+_PROBES = {
+    "redis": (b"*1\r\n$4\r\nPING\r\n", b"+PONG", b""),
+    "mqtt": (
+        bytes([0x10, 12 + len(_MQTT_PROBE_ID)])
+        + b"\x00\x04MQTT\x04\x02\x00\x3c"
+        + len(_MQTT_PROBE_ID).to_bytes(2, "big")
+        + _MQTT_PROBE_ID,
+        b"\x20\x02",
+        b"\xe0\x00",
+    ),
+}
+#: How long the probe waits for a connection and for the answer.
+PROBE_TIMEOUT_S = 0.5
+
+
+def answers(service: str, port: int, host: str = "127.0.0.1") -> bool:
+    """Whether the embedded ``service`` (``redis`` or ``mqtt``) on ``port`` serves."""
+    request, answer, goodbye = _PROBES[service]
+    try:
+        with socket.create_connection((host, port), timeout=PROBE_TIMEOUT_S) as sock:
+            sock.sendall(request)
+            received = b""
+            while len(received) < len(answer):
+                chunk = sock.recv(64)
+                if not chunk:
+                    return False
+                received += chunk
+            if goodbye:
+                sock.sendall(goodbye)
+            return received.startswith(answer)
+    except OSError:
+        return False
 
 
 def main(argv=None) -> None:

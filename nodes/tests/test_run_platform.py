@@ -6,13 +6,17 @@ import signal
 import socket
 import sys
 import threading
+import time
 
 import pytest
 from django.contrib.auth import get_user_model
-from django.core.management import call_command
+from django.core.management import CommandError, call_command
 from honcho.printer import Printer
 
-from nodes.management.commands.run_platform import StagedManager, broker_answers
+from nodes.management.commands import run_platform
+from vlp_site import supervisor as supervisor_module
+from vlp_site.embedded import answers
+from vlp_site.supervisor import Supervisor
 
 
 @pytest.fixture
@@ -64,27 +68,163 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def test_dependents_start_once_the_broker_answers_and_stop_before_it(tmp_path):
-    port = free_port()
+PY = sys.executable
+
+
+def python(code: str) -> list[str]:
+    return [PY, "-c", code]
+
+
+def redis_broker(port: int) -> list[str]:
+    return [PY, "-m", "vlp_site.embedded", "redis", "--port", str(port)]
+
+
+def printed(out: io.StringIO) -> list[str]:
+    """The lines printed, without honcho's time and name prefix."""
+    return [line.split("| ", 1)[1] for line in out.getvalue().splitlines()]
+
+
+def printed_by(out: io.StringIO, name: str) -> list[str]:
+    return [line.split("| ", 1)[1] for line in out.getvalue().splitlines() if line[9:].startswith(f"{name} ")]
+
+
+def supervised(*processes: tuple[str, list[str]]) -> tuple[Supervisor, io.StringIO]:
     out = io.StringIO()
-    manager = StagedManager({"redis": port}, printer=Printer(out, colour=False))
-    python = sys.executable
-    manager.add_process("redis", f"{python} -m vlp_site.embedded redis --port {port}")
+    supervisor = Supervisor(Printer(out, colour=False))
+    for name, argv in processes:
+        supervisor.add(name, argv)
+    return supervisor, out
+
+
+def signal_once_printed(out: io.StringIO, text: str, signum=signal.SIGINT, timeout_s: float = 30.0) -> None:
+    """Send ``signum`` to this process (as Ctrl-C would) once ``text`` is printed."""
+
+    def watch():
+        deadline = time.monotonic() + timeout_s
+        while text not in out.getvalue():
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.05)
+        os.kill(os.getpid(), signum)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def assert_all_gone(supervisor: Supervisor) -> None:
+    for child in supervisor.children.values():
+        if child.popen is not None:
+            assert child.returncode is not None, child.name
+            with pytest.raises(ProcessLookupError):  # the whole process group
+                os.killpg(child.popen.pid, 0)
+
+
+def test_dependents_start_once_the_broker_answers_and_stop_before_it():
+    port = free_port()
     # The dependent asks the broker at once, then exits, which stops the platform.
     ask = f"import redis; print('answer', redis.Redis(port={port}).ping())"
-    manager.add_process("client", f'{python} -c "{ask}"')
-    manager.loop()
-    lines = [line.split("| ", 1)[1] for line in out.getvalue().splitlines()]
+    supervisor, out = supervised(("redis", redis_broker(port)), ("client", python(ask)))
+    with pytest.raises(CommandError, match=r"client stopped \(rc=0\), so the platform stopped"):
+        run_platform.run(supervisor, {"redis": port}, ["client"], web=None)
+    lines = printed(out)
     assert "answer True" in lines
     assert lines.index("client stopped (rc=0)") < lines.index(
-        f"sending SIGTERM to redis (pid {manager._processes['redis']['pid']})"
+        f"sending SIGTERM to redis (pid {supervisor.children['redis'].popen.pid})"
     )
-    assert not broker_answers("redis", port)  # stopped too
+    assert not answers("redis", port)  # stopped too
+    assert_all_gone(supervisor)
     assert not any("Traceback" in line for line in lines)
 
 
 def test_the_probe_tells_a_serving_broker_from_a_closed_port():
-    assert not broker_answers("mqtt", free_port())
+    assert not answers("mqtt", free_port())
+    assert not answers("redis", free_port())
+
+
+def test_ctrl_c_once_served_stops_every_process_dependents_first_and_returns_cleanly():
+    redis_port, web_port = free_port(), free_port()
+    web = [PY, "-m", "http.server", str(web_port), "--bind", "127.0.0.1"]
+    supervisor, out = supervised(
+        ("redis", redis_broker(redis_port)), ("web", web), ("idle", python("import time; time.sleep(60)"))
+    )
+    handler = signal.getsignal(signal.SIGINT)
+    signal_once_printed(out, "Serving the platform at")
+    run_platform.run(supervisor, {"redis": redis_port}, ["web", "idle"], web=("127.0.0.1", web_port))
+    lines = printed(out)
+    assert f"Serving the platform at http://127.0.0.1:{web_port}/ (Ctrl-C stops it)" in lines
+    assert supervisor.stop_requested == "SIGINT" and "SIGINT received: stopping" in lines
+    last_dependent = max(lines.index("web stopped (rc=-15)"), lines.index("idle stopped (rc=-15)"))
+    assert last_dependent < lines.index("redis stopped (rc=0)")
+    assert not answers("redis", redis_port)
+    assert_all_gone(supervisor)
+    assert not any("Traceback" in line for line in lines)
+    assert signal.getsignal(signal.SIGINT) is handler  # pytest's own is back
+
+
+def test_each_process_has_a_session_of_its_own_so_the_terminal_signals_only_the_supervisor():
+    supervisor, out = supervised(("idle", python("import time; time.sleep(60)")))
+    supervisor.start(["idle"])
+    try:
+        pid = supervisor.children["idle"].popen.pid
+        assert os.getsid(pid) == pid != os.getsid(0)
+    finally:
+        supervisor.stop(["idle"])
+    assert_all_gone(supervisor)
+
+
+def test_ctrl_c_while_the_brokers_start_starts_nothing_else():
+    port = free_port()
+    mute = python("print('listening soon', flush=True); import time; time.sleep(60)")
+    supervisor, out = supervised(("redis", mute), ("client", python("print('started')")))
+    signal_once_printed(out, "listening soon")
+    run_platform.run(supervisor, {"redis": port}, ["client"], web=None)
+    assert "SIGINT received: stopping" in printed(out)
+    assert supervisor.children["client"].popen is None
+    assert_all_gone(supervisor)
+
+
+def test_a_broker_that_fails_to_start_is_named_and_nothing_else_starts():
+    port = free_port()
+    failing = python("import sys; print('cannot listen here'); sys.exit(3)")
+    supervisor, out = supervised(("redis", failing), ("client", python("print('started')")))
+    with pytest.raises(CommandError) as error:
+        run_platform.run(supervisor, {"redis": port}, ["client"], web=None)
+    assert str(error.value) == (
+        f"The embedded redis stopped (rc=3) before it answered on port {port}; its output is above. "
+        "Nothing else was started."
+    )
+    assert printed_by(out, "redis") == ["cannot listen here"]
+    assert supervisor.children["client"].popen is None
+
+
+def test_a_broker_that_never_answers_times_out_and_is_stopped(monkeypatch):
+    monkeypatch.setattr(run_platform, "START_TIMEOUT_S", 1.0)
+    port = free_port()
+    supervisor, out = supervised(
+        ("mqtt", python("import time; time.sleep(60)")), ("client", python("print('started')"))
+    )
+    with pytest.raises(CommandError, match=rf"The embedded mqtt did not answer on port {port} within 1 s"):
+        run_platform.run(supervisor, {"mqtt": port}, ["client"], web=None)
+    assert "mqtt stopped (rc=-15)" in printed(out)
+    assert supervisor.children["client"].popen is None
+    assert_all_gone(supervisor)
+
+
+def test_a_process_that_ignores_sigterm_is_killed(monkeypatch):
+    monkeypatch.setattr(supervisor_module, "KILL_WAIT_S", 1.0)
+    stubborn = python(
+        "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); print('ignoring', flush=True); "
+        "time.sleep(60)"
+    )
+    supervisor, out = supervised(("stubborn", stubborn))
+    supervisor.start(["stubborn"])
+    assert supervisor.wait_for(lambda: "ignoring" in out.getvalue(), timeout_s=30)
+    supervisor.stop(["stubborn"])
+    lines, pid = printed(out), supervisor.children["stubborn"].popen.pid
+    assert lines.index(f"sending SIGTERM to stubborn (pid {pid})") < lines.index(
+        f"sending SIGKILL to stubborn (pid {pid})"
+    )
+    assert "stubborn stopped (rc=-9)" in lines
+    assert_all_gone(supervisor)
 
 
 class _GoneTerminal(io.StringIO):
@@ -92,38 +232,40 @@ class _GoneTerminal(io.StringIO):
         raise BrokenPipeError(32, "Broken pipe")
 
 
+def test_a_terminal_that_goes_away_leaves_no_process_running():
+    port = free_port()
+    supervisor = Supervisor(Printer(_GoneTerminal(), colour=False))
+    supervisor.add("redis", redis_broker(port))
+    supervisor.add("client", python("import time; time.sleep(1)"))
+    with pytest.raises(CommandError, match="client stopped"):
+        run_platform.run(supervisor, {"redis": port}, ["client"], web=None)
+    assert_all_gone(supervisor)
+    assert not answers("redis", port)
+
+
 @pytest.fixture
-def own_signal_handlers():
-    # The manager installs SIGINT and SIGTERM handlers, as honcho does; give pytest its own back.
-    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
-    yield
-    for signum, handler in previous.items():
-        signal.signal(signum, handler)
+def embedded_ports(settings, monkeypatch):
+    monkeypatch.delenv("REDIS_URL", raising=False)
+    monkeypatch.delenv("MQTT_URL", raising=False)
+    settings.EMBEDDED_REDIS_PORT, settings.EMBEDDED_MQTT_PORT = free_port(), free_port()
+    settings.MQTT_URL = f"mqtt://127.0.0.1:{settings.EMBEDDED_MQTT_PORT}"
+    settings.NETWORK_SERVER = "virtual"
+    return settings
 
 
-def staged(port: int, dependent: str, printer) -> StagedManager:
-    manager = StagedManager({"redis": port}, printer=printer)
-    manager.add_process("redis", f"{sys.executable} -m vlp_site.embedded redis --port {port}")
-    manager.add_process("client", f'{sys.executable} -c "{dependent}"')
-    return manager
-
-
-def test_ctrl_c_stops_every_process_dependents_first_and_exits_cleanly(own_signal_handlers):
-    port = free_port()
+def test_the_command_lists_its_processes_brokers_first(db, embedded_ports):
     out = io.StringIO()
-    manager = staged(port, "import time; time.sleep(60)", Printer(out, colour=False))
-    threading.Timer(3.0, os.kill, (os.getpid(), signal.SIGINT)).start()
-    manager.loop()
-    lines = [line.split("| ", 1)[1] for line in out.getvalue().splitlines()]
-    assert manager.stopped_on_request
-    assert "SIGINT received: stopping" in lines
-    assert lines.index("client stopped (rc=-15)") < lines.index("redis stopped (rc=-15)")
-    assert not broker_answers("redis", port)
+    call_command("run_platform", "--dry-run", "--port", "8123", stdout=out)
+    names = [line.split(":", 1)[0].strip() for line in out.getvalue().splitlines()]
+    assert names == ["redis", "mqtt", "network-server", "web", "worker", "listener"]
+    assert f"vlp_site.embedded redis --port {embedded_ports.EMBEDDED_REDIS_PORT}" in out.getvalue()
+    assert f"--mqtt-url mqtt://127.0.0.1:{embedded_ports.EMBEDDED_MQTT_PORT}" in out.getvalue()
+    assert "--host 127.0.0.1 --port 8123" in out.getvalue()
 
 
-def test_a_terminal_that_goes_away_leaves_no_process_running(own_signal_handlers):
-    port = free_port()
-    manager = staged(port, "import time; time.sleep(1)", Printer(_GoneTerminal(), colour=False))
-    manager.loop()
-    assert all("returncode" in entry for entry in manager._processes.values())
-    assert not broker_answers("redis", port)
+def test_the_command_refuses_a_taken_broker_port(db, embedded_ports):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", embedded_ports.EMBEDDED_MQTT_PORT))
+        taken.listen()
+        with pytest.raises(CommandError, match=f"Port {embedded_ports.EMBEDDED_MQTT_PORT} for the embedded mqtt"):
+            call_command("run_platform", stdout=io.StringIO())
