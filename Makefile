@@ -38,7 +38,6 @@ demo: migrate ## Create the demo testbed and print the demo login
 	$(PY) manage.py seed_demo
 
 run: demo ## Run the whole platform (web, worker, listener, embedded brokers, virtual network server)
-	@echo "Serving the platform at http://$(HOST):$(PORT)  (API docs: /api/docs/, admin: /admin/)"
 	@if [ "$(HOST)" = "0.0.0.0" ]; then \
 		echo "From the LAN: http://$$(hostname -I 2>/dev/null | cut -d' ' -f1):$(PORT)/ once that address is in ALLOWED_HOSTS (now: $${ALLOWED_HOSTS:-127.0.0.1,localhost,[::1]}; README, Set-up)"; \
 	fi

@@ -4,7 +4,7 @@
 Python); ``python -m vlp_site.embedded redis --port 16379`` runs fakeredis's TCP server
 (the Redis protocol in Python, with Lua for Channels). Both keep everything in memory
 and listen on loopback only. They are for one developer's machine: production sets
-``REDIS_URL`` and ``MQTT_URL`` to real servers.
+``REDIS_URL`` and ``MQTT_URL`` to real servers. ``answers()`` tells whether one serves.
 """
 
 from __future__ import annotations

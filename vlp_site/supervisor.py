@@ -33,6 +33,7 @@ KILL_WAIT_S = 5.0
 #: How often the supervisor looks at what it waits for.
 POLL_S = 0.1
 SYSTEM_NAME = "system"
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @dataclass
@@ -82,13 +83,14 @@ class Supervisor:
 
     @contextlib.contextmanager
     def signals(self):
-        """SIGINT and SIGTERM ask for a stop (a second one: SIGKILL now); the previous handlers come back after."""
+        """SIGINT, SIGTERM and SIGHUP (the terminal closed) ask for a stop, a second one for SIGKILL now;
+        the previous handlers come back after."""
 
         def on_signal(signum, _frame):
             # Only recorded here: printing from a handler could re-enter a write in progress.
             self._signals.append(signal.Signals(signum).name)
 
-        previous = {signum: signal.signal(signum, on_signal) for signum in (signal.SIGINT, signal.SIGTERM)}
+        previous = {signum: signal.signal(signum, on_signal) for signum in STOP_SIGNALS}
         try:
             yield self
         finally:

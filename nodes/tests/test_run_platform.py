@@ -150,7 +150,10 @@ def test_ctrl_c_once_served_stops_every_process_dependents_first_and_returns_cle
     signal_once_printed(out, "Serving the platform at")
     run_platform.run(supervisor, {"redis": redis_port}, ["web", "idle"], web=("127.0.0.1", web_port))
     lines = printed(out)
-    assert f"Serving the platform at http://127.0.0.1:{web_port}/ (Ctrl-C stops it)" in lines
+    assert (
+        f"Serving the platform at http://127.0.0.1:{web_port}/ (API docs: /api/docs/, admin: /admin/; Ctrl-C stops it)"
+        in lines
+    )
     assert supervisor.stop_requested == "SIGINT" and "SIGINT received: stopping" in lines
     last_dependent = max(lines.index("web stopped (rc=-15)"), lines.index("idle stopped (rc=-15)"))
     assert last_dependent < lines.index("redis stopped (rc=0)")
@@ -224,6 +227,26 @@ def test_a_process_that_ignores_sigterm_is_killed(monkeypatch):
         f"sending SIGKILL to stubborn (pid {pid})"
     )
     assert "stubborn stopped (rc=-9)" in lines
+    assert_all_gone(supervisor)
+
+
+def test_a_second_ctrl_c_kills_what_is_still_stopping():
+    stubborn = python(
+        "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); print('ignoring', flush=True); "
+        "time.sleep(60)"
+    )
+    supervisor, out = supervised(("stubborn", stubborn))
+    signal_once_printed(out, "ignoring")
+    signal_once_printed(out, "sending SIGTERM to stubborn", signal.SIGTERM)
+    started = time.monotonic()
+    run_platform.run(supervisor, {}, ["stubborn"], web=None)
+    assert time.monotonic() - started < supervisor_module.KILL_WAIT_S  # not the SIGKILL of the wait
+    pid = supervisor.children["stubborn"].popen.pid
+    assert printed(out)[-3:] == [
+        "SIGTERM received again",
+        f"sending SIGKILL to stubborn (pid {pid})",
+        "stubborn stopped (rc=-9)",
+    ]
     assert_all_gone(supervisor)
 
 

@@ -121,7 +121,9 @@ def run(supervisor: Supervisor, brokers: dict[str, int], dependents: list[str], 
             supervisor.stop(brokers)
 
 
-def start_and_watch(supervisor, brokers, dependents, web) -> None:
+def start_and_watch(
+    supervisor: Supervisor, brokers: dict[str, int], dependents: list[str], web: tuple[str, int] | None
+) -> None:
     supervisor.start(brokers)
     silent = dict(brokers)
 
@@ -145,16 +147,18 @@ def start_and_watch(supervisor, brokers, dependents, web) -> None:
         )
     supervisor.start(dependents)
     if web is not None:
-        host, port = web
-        probe_host = "127.0.0.1" if host in ("0.0.0.0", "") else host.strip("[]")
+        host, port = web[0].strip("[]"), web[1]
+        probe_host = {"0.0.0.0": "127.0.0.1", "": "127.0.0.1", "::": "::1"}.get(host, host)
+        url = f"http://{f'[{host}]' if ':' in host else host}:{port}/"
         if supervisor.wait_for(lambda: port_open(probe_host, port), START_TIMEOUT_S):
-            shown = f"[{host}]" if ":" in host else host
-            supervisor.say(f"Serving the platform at http://{shown}:{port}/ (Ctrl-C stops it)")
+            supervisor.say(f"Serving the platform at {url} (API docs: /api/docs/, admin: /admin/; Ctrl-C stops it)")
+        elif not supervisor.stopping:
+            supervisor.say(f"web does not answer at {url} after {START_TIMEOUT_S:g} s (its output is above)")
     supervisor.wait()
     if supervisor.stop_requested is None and (exited := supervisor.first_exit):
         raise CommandError(
             f"{exited.name} stopped (rc={exited.returncode}), so the platform stopped; its output is above.",
-            returncode=exited.returncode or 1,
+            returncode=exited.returncode if exited.returncode > 0 else 1,
         )
 
 
