@@ -19,6 +19,7 @@ import threading
 
 def run_mqtt(host: str, port: int) -> None:
     from amqtt.broker import Broker
+    from amqtt.errors import BrokerError
 
     config = {
         "listeners": {"default": {"type": "tcp", "bind": f"{host}:{port}"}},
@@ -27,7 +28,17 @@ def run_mqtt(host: str, port: int) -> None:
 
     async def serve():
         broker = Broker(config)
-        await broker.start()
+        # amqtt logs a failed start with its traceback, twice; one line says it (run_platform names the broker).
+        start_log = logging.getLogger("amqtt.broker")
+        level, start_log.level = start_log.level, logging.CRITICAL
+        try:
+            await broker.start()
+        except BrokerError as error:
+            raise SystemExit(
+                f"embedded MQTT broker: cannot serve on {host}:{port}: {error.__cause__ or error}"
+            ) from None
+        finally:
+            start_log.setLevel(level)
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for signum in (signal.SIGTERM, signal.SIGINT):
@@ -74,7 +85,10 @@ def redis_server(host: str, port: int):
 
 
 def run_redis(host: str, port: int) -> None:
-    server = redis_server(host, port)
+    try:
+        server = redis_server(host, port)
+    except OSError as error:
+        raise SystemExit(f"embedded Redis: cannot serve on {host}:{port}: {error}") from None
     server.daemon_threads = True
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):

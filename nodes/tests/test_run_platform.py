@@ -199,6 +199,20 @@ def test_a_broker_that_fails_to_start_is_named_and_nothing_else_starts():
     assert supervisor.children["client"].popen is None
 
 
+@pytest.mark.parametrize("service, says", [("redis", "embedded Redis"), ("mqtt", "embedded MQTT broker")])
+def test_an_embedded_broker_that_cannot_bind_says_so_in_one_line(service, says):
+    with socket.socket() as holder:  # bound, not listening: the probe finds no broker, the broker no port
+        holder.bind(("127.0.0.1", 0))
+        port = holder.getsockname()[1]
+        broker = [PY, "-m", "vlp_site.embedded", service, "--port", str(port)]
+        supervisor, out = supervised((service, broker), ("client", python("print('started')")))
+        with pytest.raises(CommandError, match=rf"The embedded {service} stopped \(rc=1\) before it answered"):
+            run_platform.run(supervisor, {service: port}, ["client"], web=None)
+    (said,) = printed_by(out, service)
+    assert said.startswith(f"{says}: cannot serve on 127.0.0.1:{port}: [Errno 98]")
+    assert supervisor.children["client"].popen is None
+
+
 def test_a_broker_that_never_answers_times_out_and_is_stopped(monkeypatch):
     monkeypatch.setattr(run_platform, "START_TIMEOUT_S", 1.0)
     port = free_port()
