@@ -127,8 +127,10 @@ class Supervisor:
         self._events.put((child, None))
 
     def pump(self, timeout_s: float) -> None:
-        """Print what the processes wrote and note which exited, waiting up to ``timeout_s`` for the first."""
-        while True:
+        """Print what the processes wrote and note which exited, waiting up to ``timeout_s`` for the first
+        (and back after ``POLL_S`` more however much they write, so a stop is never starved)."""
+        until = time.monotonic() + timeout_s + POLL_S
+        while time.monotonic() < until:
             while self._signals:
                 name = self._signals.pop(0)
                 self.say(f"{name} received: stopping" if self.stop_requested is None else f"{name} received again")
@@ -153,13 +155,16 @@ class Supervisor:
         """Watch the processes until ``check()`` holds (True), or until the platform stops or ``timeout_s``
         is over (False)."""
         deadline = time.monotonic() + timeout_s
-        while not self.stopping:
+        wait_s = 0.0  # a signal or an exit already received counts before the first check
+        while True:
+            self.pump(wait_s)
+            wait_s = POLL_S
+            if self.stopping:
+                return False
             if check():
                 return True
             if time.monotonic() > deadline:
                 return False
-            self.pump(POLL_S)
-        return False
 
     def wait(self) -> None:
         """Watch the processes until a signal asks for a stop or one of them exits."""
