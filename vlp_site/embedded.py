@@ -4,7 +4,7 @@
 Python); ``python -m vlp_site.embedded redis --port 16379`` runs fakeredis's TCP server
 (the Redis protocol in Python, with Lua for Channels). Both keep everything in memory
 and listen on loopback only. They are for one developer's machine: production sets
-``REDIS_URL`` and ``MQTT_URL`` to real servers.
+``REDIS_URL`` and ``MQTT_URL`` to real servers. ``answers()`` tells whether one serves.
 """
 
 from __future__ import annotations
@@ -13,11 +13,13 @@ import argparse
 import asyncio
 import logging
 import signal
+import socket
 import threading
 
 
 def run_mqtt(host: str, port: int) -> None:
     from amqtt.broker import Broker
+    from amqtt.errors import BrokerError
 
     config = {
         "listeners": {"default": {"type": "tcp", "bind": f"{host}:{port}"}},
@@ -26,7 +28,17 @@ def run_mqtt(host: str, port: int) -> None:
 
     async def serve():
         broker = Broker(config)
-        await broker.start()
+        # amqtt logs a failed start with its traceback, twice; one line says it (run_platform names the broker).
+        start_log = logging.getLogger("amqtt.broker")
+        level, start_log.level = start_log.level, logging.CRITICAL
+        try:
+            await broker.start()
+        except BrokerError as error:
+            raise SystemExit(
+                f"embedded MQTT broker: cannot serve on {host}:{port}: {error.__cause__ or error}"
+            ) from None
+        finally:
+            start_log.setLevel(level)
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for signum in (signal.SIGTERM, signal.SIGINT):
@@ -73,7 +85,10 @@ def redis_server(host: str, port: int):
 
 
 def run_redis(host: str, port: int) -> None:
-    server = redis_server(host, port)
+    try:
+        server = redis_server(host, port)
+    except OSError as error:
+        raise SystemExit(f"embedded Redis: cannot serve on {host}:{port}: {error}") from None
     server.daemon_threads = True
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
@@ -84,6 +99,44 @@ def run_redis(host: str, port: int) -> None:
         pass
     server.shutdown()
     server.server_close()
+
+
+# What a broker answers once it serves: Redis a PING, an MQTT broker a CONNECT (3.1.1,
+# clean session), which the probe ends with a DISCONNECT. A bare TCP connect would do,
+# but amqtt logs an error for a client that sends nothing.
+_MQTT_PROBE_ID = b"vlp-run-platform-probe"
+_PROBES = {
+    "redis": (b"*1\r\n$4\r\nPING\r\n", b"+PONG", b""),
+    "mqtt": (
+        bytes([0x10, 12 + len(_MQTT_PROBE_ID)])
+        + b"\x00\x04MQTT\x04\x02\x00\x3c"
+        + len(_MQTT_PROBE_ID).to_bytes(2, "big")
+        + _MQTT_PROBE_ID,
+        b"\x20\x02",
+        b"\xe0\x00",
+    ),
+}
+#: How long the probe waits for a connection and for the answer.
+PROBE_TIMEOUT_S = 0.5
+
+
+def answers(service: str, port: int, host: str = "127.0.0.1") -> bool:
+    """Whether the embedded ``service`` (``redis`` or ``mqtt``) on ``port`` serves."""
+    request, answer, goodbye = _PROBES[service]
+    try:
+        with socket.create_connection((host, port), timeout=PROBE_TIMEOUT_S) as sock:
+            sock.sendall(request)
+            received = b""
+            while len(received) < len(answer):
+                chunk = sock.recv(64)
+                if not chunk:
+                    return False
+                received += chunk
+            if goodbye:
+                sock.sendall(goodbye)
+            return received.startswith(answer)
+    except OSError:
+        return False
 
 
 def main(argv=None) -> None:
