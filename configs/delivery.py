@@ -70,6 +70,13 @@ NODE_REASONS = {
     codec.ReportResult.UNKNOWN_MODULATION: "the node refused the payload: unknown modulation",
     codec.ReportResult.OUT_OF_RANGE: "the node refused the payload: a parameter is out of range",
 }
+# What the sweeps write when they stop waiting. Such a row may still reach its node
+# (ChirpStack keeps trying); the node's own report then wins over the timeout.
+NOT_SENT_REASON = "no transmission acknowledgement from the network server"
+NO_REPORT_REASON = "no report from node"
+TIMED_OUT_REASONS = (NOT_SENT_REASON, NO_REPORT_REASON)
+# How many of a node's newest timed-out rows a late report is matched against.
+LATE_REPORT_CANDIDATES = 20
 
 
 @dataclass(frozen=True)
@@ -122,7 +129,13 @@ def publish(pk: int, *, connection=None, network_server=None) -> Attempt:
     try:
         pacing.check_payload_size(testbed, len(payload))
         topic, message = ns.downlink(
-            ns.application_id(testbed), row.node.dev_eui, row.downlink_id, testbed.downlink_fport, payload
+            ns.application_id(testbed),
+            row.node.dev_eui,
+            row.downlink_id,
+            testbed.downlink_fport,
+            payload,
+            # The network server drops it when the platform would call it failed.
+            expires_at=now + dt.timedelta(seconds=settings.DELIVERY_SEND_TIMEOUT_S),
         )
     except (pacing.PayloadTooLarge, NetworkServerError, ValueError) as exc:
         return Attempt("failed") if _fail(row, str(exc), from_states=(State.QUEUED,)) else Attempt("skipped")
@@ -312,6 +325,10 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
         .order_by("published_at", "pk")
     )
     testbed = node.testbed
+    if report.result == codec.ReportResult.APPLIED and not any(_matches(row, report) for row in pending):
+        late = _timed_out_row_shown(node, report)
+        if late is not None:
+            return _apply_late(late, report, event_id)
     if not pending:
         emit(
             testbed,
@@ -374,6 +391,55 @@ def apply_report(node: Node, report: codec.ConfigReport, *, event_id: str = "") 
                     result=report.result.label,
                     achieved_frequency_hz=report.achieved_frequency_hz,
                     reason=changes.get("reason", ""),
+                ),
+            )
+    except IntegrityError:  # the same report, handled by another listener at the same moment
+        return "duplicate"
+    return "handled"
+
+
+def _timed_out_row_shown(node: Node, report: codec.ConfigReport) -> NodeConfiguration | None:
+    """Of the node's rows failed for want of news since its last applied one, the one whose
+    light the report shows (the nearest frequency; the newest of equals), if any."""
+    last_applied = NodeConfiguration.objects.filter(node=node, state=State.APPLIED).aggregate(at=Max("published_at"))[
+        "at"
+    ]
+    rows = NodeConfiguration.objects.select_related("node__testbed").filter(
+        node=node, state=State.FAILED, reason__in=TIMED_OUT_REASONS, published_at__isnull=False
+    )
+    if last_applied is not None:
+        rows = rows.filter(published_at__gt=last_applied)
+    shown = [row for row in rows.order_by("-published_at", "-pk")[:LATE_REPORT_CANDIDATES] if _matches(row, report)]
+    return min(shown, key=lambda row: _frequency_gap(row, report)) if shown else None
+
+
+def _apply_late(row: NodeConfiguration, report: codec.ConfigReport, event_id: str) -> str:
+    """The node reports the light of a row the platform had given up on: it is applied after all."""
+    given_up = row.reason
+    try:
+        with transaction.atomic():
+            if not NodeConfiguration.objects.filter(pk=row.pk, state=State.FAILED, reason=given_up).update(
+                state=State.APPLIED,
+                applied_at=timezone.now(),
+                failed_at=None,
+                achieved_frequency_mhz=report.achieved_frequency_mhz,
+                reason="",
+                report_event_id=event_id,
+            ):
+                return "duplicate"
+            emit(
+                row.node.testbed,
+                "delivery.applied",
+                f"{_who(row)} applied {row.describe_light()} after all (it had been failed: {given_up}); "
+                f"it generates {report.achieved_frequency_hz:g} Hz.",
+                level=Level.WARNING,
+                data=_data(
+                    row,
+                    State.APPLIED,
+                    result=report.result.label,
+                    achieved_frequency_hz=report.achieved_frequency_hz,
+                    late=True,
+                    failed_for=given_up,
                 ),
             )
     except IntegrityError:  # the same report, handled by another listener at the same moment
@@ -480,9 +546,9 @@ def expire_overdue(now: dt.datetime | None = None) -> int:
             State.PUBLISHED,
             "published_at",
             settings.DELIVERY_SEND_TIMEOUT_S,
-            "no transmission acknowledgement from the network server",
+            NOT_SENT_REASON,
         ),
-        (State.SENT, "sent_at", settings.DELIVERY_REPORT_TIMEOUT_S, "no report from node"),
+        (State.SENT, "sent_at", settings.DELIVERY_REPORT_TIMEOUT_S, NO_REPORT_REASON),
     ]
     failed = 0
     for state, stamp, timeout_s, reason in rules:

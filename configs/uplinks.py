@@ -33,7 +33,10 @@ GATEWAY_REASONS = {
     "IGNORED": "the gateway ignored it",
 }
 # Log codes that mean a downlink will not be delivered.
-DOWNLINK_CODES = {"DOWNLINK_PAYLOAD_SIZE", "DOWNLINK_GATEWAY", "EXPIRED", "F_CNT_DOWN", "DOWNLINK_CODEC"}
+DOWNLINK_CODES = {"DOWNLINK_PAYLOAD_SIZE", "EXPIRED", "F_CNT_DOWN", "DOWNLINK_CODEC"}
+# The gateway did not send it this time; ChirpStack keeps the queue item and tries again
+# (until it expires: the downlink's expiresAt is the platform's send timeout).
+GATEWAY_RETRY_CODE = "DOWNLINK_GATEWAY"
 
 
 def log_reason(event: Event) -> str:
@@ -48,7 +51,7 @@ def log_reason(event: Event) -> str:
         status = (event.description or "").strip().upper()
         return f"the gateway did not send it: {GATEWAY_REASONS.get(status, status.lower() or 'unknown error')}"
     if event.code == "EXPIRED":
-        return "the network server dropped it: it expired before it could be sent"
+        return "expired: the network server dropped it, unsent, at the send timeout"
     if event.code == "F_CNT_DOWN":
         return "the network server discarded it: its frame counter is invalid"
     description = event.description or "no description"
@@ -88,6 +91,16 @@ def ack(node: Node, event: Event) -> str:
 
 @uplinks.register(EventKind.LOG)
 def log(node: Node, event: Event) -> str:
+    if event.code == GATEWAY_RETRY_CODE:
+        emit(
+            node.testbed,
+            "network_server.gateway_retry",
+            f"The gateway did not send a downlink to {node.name} ({node.dev_eui}): "
+            f"{log_reason(event).removeprefix('the gateway did not send it: ')}; the network server will try again.",
+            level=Level.WARNING,
+            data={"dev_eui": node.dev_eui, "code": event.code, "context": dict(event.context)},
+        )
+        return "handled"
     if event.code in DOWNLINK_CODES or (event.level == "ERROR" and event.downlink_id is not None):
         outcome = delivery.fail_downlink(
             node, event.downlink_id, log_reason(event), detail={"code": event.code, "context": dict(event.context)}

@@ -5,6 +5,8 @@ The tests talk to the platform only as its users do: the REST API, the WebSocket
 console, and the MQTT broker. Without the services they skip — except in CI, where they fail.
 """
 
+import base64
+import datetime as dt
 import json
 import random
 import threading
@@ -16,6 +18,7 @@ import pytest
 from paho.mqtt.enums import CallbackAPIVersion
 from websockets.sync.client import connect
 
+from configs import codec
 from configs.tests.conftest import require_integration_services
 from simulator.harness import Platform, downlink_json, wait_until
 
@@ -126,6 +129,9 @@ def test_a_three_node_configuration_reaches_applied_with_the_exact_downlinks_and
         rows = created["node_configurations"]
         wait_until(lambda: len(downlinks.messages) >= 3, 10, what="three downlinks on the broker")
         on_broker = {topic: json.loads(payload) for topic, payload, _ in downlinks.messages}
+        for message in on_broker.values():  # each expires when the platform would give up on it
+            expires = dt.datetime.fromisoformat(message.pop("expiresAt").replace("Z", "+00:00"))
+            assert 0 < (expires - dt.datetime.now(dt.UTC)).total_seconds() <= 8  # DELIVERY_SEND_TIMEOUT_S
         assert on_broker == {
             f"application/it-fast/device/{row['dev_eui']}/command/down": downlink_json(row) for row in rows
         }
@@ -201,15 +207,28 @@ def test_a_thousand_malformed_messages_leave_the_listener_running_and_nothing_co
             ]
         )
         infos.append(publisher.publish(topic, payload, qos=1))
+    # Then one valid alive uplink of another node: the listener handles messages in order,
+    # so once that node's battery shows, the flood is behind it (a loaded machine may take
+    # longer than the send timeout to get there, and the test's configuration would wait).
+    sentinel = platform.nodes["it-fast"][56]
+    alive = codec.encode_alive(codec.Alive(3123, 2150, codec.Modulation.PWM, 60))
+    body = {"deduplicationId": str(uuid.uuid4()), "fPort": 1, "data": base64.b64encode(alive).decode()}
+    infos.append(publisher.publish(f"application/it-fast/device/{sentinel}/event/up", json.dumps(body), qos=1))
     for info in infos:
         info.wait_for_publish(10)
     publisher.loop_stop()
     publisher.disconnect()
-    time.sleep(1)
+    wait_until(
+        lambda: platform.api("GET", f"/api/v1/nodes/{sentinel}/")[1]["battery_mv"] == 3123,
+        60,
+        interval=0.25,
+        what="the listener to work through the flood",
+    )
     assert platform.alive("listener") and platform.listener_connected()
     created = configure(platform, [victim], 9000)
     done = wait_terminal(platform, created["id"], 20)
-    assert done["node_configurations"][0]["state"] == "applied"
+    row = done["node_configurations"][0]
+    assert row["state"] == "applied", row["reason"]
     status, node = platform.api("GET", f"/api/v1/nodes/{victim}/")
     assert (node["battery_mv"], node["temperature_c"]) == (None, None)
     status, warnings = platform.api("GET", "/api/v1/trace/?testbed=it-fast&kind=listener.&page_size=100")

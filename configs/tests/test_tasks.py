@@ -39,12 +39,14 @@ def row(configuration, position=0) -> NodeConfiguration:
     return configuration.node_configurations.get(position=position)
 
 
-def test_the_task_publishes_the_exact_downlink_json_for_the_testbeds_application(configuration, broker):
+def test_the_task_publishes_the_exact_downlink_json_for_the_testbeds_application(configuration, broker, settings):
     first = row(configuration)
     assert tasks.deliver(first.pk) == "published"
     [(topic, payload, qos)] = broker.published
     assert topic == f"application/app-a/device/{first.node.dev_eui}/command/down"
-    assert json.loads(payload) == {
+    message = json.loads(payload)
+    expires_at = dt.datetime.fromisoformat(message.pop("expiresAt").replace("Z", "+00:00"))
+    assert message == {
         "id": str(first.downlink_id),
         "devEui": first.node.dev_eui,
         "confirmed": False,
@@ -53,6 +55,8 @@ def test_the_task_publishes_the_exact_downlink_json_for_the_testbeds_application
     }
     assert qos == 1
     first.refresh_from_db()
+    # The network server drops it when the platform would call it failed.
+    assert abs((expires_at - first.published_at).total_seconds() - settings.DELIVERY_SEND_TIMEOUT_S) < 1
     assert first.state == State.PUBLISHED and first.published_at is not None
     event = TraceEvent.objects.get(kind="delivery.published")
     assert event.data["node_configuration"] == first.pk and event.data["state"] == "published"

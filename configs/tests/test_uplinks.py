@@ -192,9 +192,10 @@ def test_a_payload_size_log_fails_the_downlink_it_names_readably(configuration):
     assert row.reason == "the network server discarded it: its 60-byte payload exceeds the 51-byte maximum"
 
 
-def test_a_gateway_refusal_without_an_id_fails_the_nodes_oldest_published_downlink(configuration):
+def test_a_gateway_refusal_is_a_retry_not_a_failure_and_the_later_txack_and_report_still_count(configuration):
+    # ChirpStack keeps the queue item after DOWNLINK_GATEWAY and sends it at its next chance.
     row = published(configuration)
-    send(
+    outcome = send(
         row,
         "log",
         integration.LogEvent(
@@ -203,11 +204,71 @@ def test_a_gateway_refusal_without_an_id_fails_the_nodes_oldest_published_downli
             description="DUTY_CYCLE_OVERFLOW",
         ),
     )
+    assert outcome.status == "handled"
     row.refresh_from_db()
-    assert (row.state, row.reason) == (
-        State.FAILED,
-        "the gateway did not send it: the gateway's duty-cycle budget is used up",
+    assert row.state == State.PUBLISHED
+    warning = TraceEvent.objects.get(kind="network_server.gateway_retry")
+    assert warning.level == "warning" and "duty-cycle budget is used up" in warning.message
+    assert send(row, "txack", integration.TxAckEvent(queue_item_id=str(row.downlink_id))).status == "handled"
+    assert report(row).status == "handled"
+    row.refresh_from_db()
+    assert row.state == State.APPLIED
+
+
+def test_an_expired_downlink_fails_as_expired(configuration):
+    row = published(configuration)
+    send(
+        row,
+        "log",
+        integration.LogEvent(
+            level=integration.LogLevel.ERROR,
+            code=integration.LogCode.EXPIRED,
+            description="Device queue-item discarded because it has expired",
+            context={"queue_item_id": str(row.downlink_id)},
+        ),
     )
+    row.refresh_from_db()
+    assert row.state == State.FAILED and row.reason.startswith("expired")
+
+
+def test_the_nodes_report_wins_over_a_timeout_that_gave_up_on_its_row(configuration, settings):
+    settings.DELIVERY_REPORT_TIMEOUT_S = 60
+    row = published(configuration)
+    NodeConfiguration.objects.filter(pk=row.pk).update(
+        state=State.SENT, sent_at=timezone.now() - dt.timedelta(seconds=61)
+    )
+    assert delivery.expire_overdue() == 1
+    assert report(row, dedup="late-1").status == "handled"
+    row.refresh_from_db()
+    assert (row.state, row.reason, row.failed_at) == (State.APPLIED, "", None)
+    assert row.achieved_frequency_mhz == row.frequency_hz * 1000 - 7
+    late = TraceEvent.objects.filter(kind="delivery.applied").get()
+    assert "after all" in late.message and late.data["late"] is True
+    assert report(row, dedup="late-1").status == "duplicate"
+
+
+def test_a_late_report_does_not_revive_a_row_the_node_has_since_replaced_or_one_that_was_cancelled(configuration):
+    first, second = published(configuration, 0), published(configuration, 1)
+    NodeConfiguration.objects.filter(pk=first.pk).update(state=State.FAILED, reason=delivery.NO_REPORT_REASON)
+    NodeConfiguration.objects.filter(pk=second.pk).update(state=State.FAILED, reason="cancelled by operator")
+    # The second row's node (another node) shows its light: a cancelled row is not revived.
+    assert report(second, dedup="u-2").status == "unexpected"
+    second.refresh_from_db()
+    assert second.state == State.FAILED
+    # A newer row of the first node applied since: the old light's late report changes nothing.
+    newer = create_configuration(
+        testbed=configuration.testbed,
+        user=configuration.created_by,
+        modulation="pwm",
+        nodes=[first.node],
+        frequency_hz=900,
+        duty_cycle_pct=50,
+    )
+    applied = published(newer)
+    NodeConfiguration.objects.filter(pk=applied.pk).update(state=State.APPLIED)
+    assert report(first, dedup="u-3").status == "unexpected"
+    first.refresh_from_db()
+    assert first.state == State.FAILED
 
 
 def test_an_informational_log_is_traced_and_changes_no_row(configuration):

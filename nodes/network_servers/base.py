@@ -122,8 +122,21 @@ class NetworkServer(abc.ABC):
     # --- MQTT formats
 
     @abc.abstractmethod
-    def downlink(self, application_id: str, dev_eui: str, downlink_id: uuid.UUID, fport: int, payload: bytes):
-        """The ``(topic, message bytes)`` that queue ``payload`` for the device."""
+    def downlink(
+        self,
+        application_id: str,
+        dev_eui: str,
+        downlink_id: uuid.UUID,
+        fport: int,
+        payload: bytes,
+        *,
+        expires_at: dt.datetime | None = None,
+    ):
+        """The ``(topic, message bytes)`` that queue ``payload`` for the device.
+
+        ``expires_at``: when the network server should drop the downlink if it has not
+        sent it by then (where the server supports an expiry), so a downlink the
+        platform has given up on is not sent later behind its back."""
 
     @abc.abstractmethod
     def event_filters(self, application_id: str) -> list[str]:

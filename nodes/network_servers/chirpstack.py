@@ -1,10 +1,14 @@
 """ChirpStack v4: MQTT integration (default topic templates) and the gRPC device API.
 
 Events arrive on ``application/{application_id}/device/{dev_eui}/event/{kind}`` as
-protobuf JSON (camelCase, bytes in base64, default-valued fields omitted); we parse
-them with the ``chirpstack-api`` package's ``integration`` messages, ignoring fields
-newer ChirpStack versions add. Downlinks go to ``…/command/down``. ChirpStack reports
-downlink errors only as events (``log`` with a code, ``ack`` not acknowledged).
+protobuf JSON (camelCase, bytes in base64); we parse them with the ``chirpstack-api``
+package's ``integration`` messages, whether or not default-valued fields are written,
+ignoring fields newer ChirpStack versions add. Downlinks go to ``…/command/down``
+with an ``expiresAt``. A command ChirpStack cannot queue (malformed, unknown device)
+gets no answer on MQTT at all, only a line in ChirpStack's own log: its row fails by
+the platform's send timeout. What happens to a queued downlink comes as events:
+``txack``, ``ack``, and ``log`` with a code — ``DOWNLINK_GATEWAY`` is not final
+(ChirpStack keeps the queue item and tries again), ``EXPIRED`` is.
 """
 
 from __future__ import annotations
@@ -50,7 +54,7 @@ class ChirpStackFormats(NetworkServer):
 
     name = "chirpstack"
 
-    def downlink(self, application_id, dev_eui, downlink_id, fport, payload):
+    def downlink(self, application_id, dev_eui, downlink_id, fport, payload, *, expires_at=None):
         topic = f"application/{application_id}/device/{dev_eui}/command/down"
         message = {
             "id": str(downlink_id),
@@ -59,6 +63,9 @@ class ChirpStackFormats(NetworkServer):
             "fPort": fport,
             "data": base64.b64encode(bytes(payload)).decode("ascii"),
         }
+        if expires_at is not None:
+            # DownlinkCommand.expires_at, a protobuf Timestamp: RFC 3339 in UTC.
+            message["expiresAt"] = expires_at.astimezone(dt.UTC).isoformat().replace("+00:00", "Z")
         return topic, json.dumps(message, separators=(",", ":")).encode()
 
     def event_filters(self, application_id):
@@ -70,10 +77,16 @@ class ChirpStackFormats(NetworkServer):
     def is_command_topic(self, topic):
         # application/{application_id}/device/{dev_eui}/command/down: ChirpStack v4's only command
         levels = topic.split("/")
-        return len(levels) == 6 and levels[0] == "application" and levels[2] == "device" and levels[4:] == [
-            "command",
-            "down",
-        ]
+        return (
+            len(levels) == 6
+            and levels[0] == "application"
+            and levels[2] == "device"
+            and levels[4:]
+            == [
+                "command",
+                "down",
+            ]
+        )
 
     def parse_event(self, topic, payload):
         match = _EVENT_TOPIC.match(topic)

@@ -88,7 +88,9 @@ class TheThingsStack(NetworkServer):
 
     # --- MQTT formats
 
-    def downlink(self, application_id, dev_eui, downlink_id, fport, payload):
+    def downlink(self, application_id, dev_eui, downlink_id, fport, payload, *, expires_at=None):
+        # The Things Stack's ApplicationDownlink has no expiry: a downlink it has not sent
+        # by the platform's send timeout is failed here and may still go out (docs/mqtt-topics.md).
         topic = f"v3/{application_id}/devices/{self.device_id(dev_eui)}/down/push"
         message = {
             "downlinks": [

@@ -1,6 +1,7 @@
 """Network-server adapters: ChirpStack's and The Things Stack's formats, and their device APIs."""
 
 import base64
+import datetime as dt
 import json
 import threading
 import uuid
@@ -52,6 +53,14 @@ def test_the_chirpstack_downlink_is_the_documented_json_on_the_devices_command_t
         "data": base64.b64encode(bytes.fromhex("01000000c832")).decode(),
     }
     assert chirpstack.event_filters(APP) == [f"application/{APP}/device/+/event/+"]
+
+
+def test_a_chirpstack_downlink_carries_its_expiry_as_an_rfc3339_timestamp():
+    expires = dt.datetime(2026, 12, 21, 23, 0, 5, 250000, tzinfo=dt.timezone(dt.timedelta(hours=1)))
+    _, message = chirpstack.downlink(APP, EUI, uuid.uuid4(), 10, b"\x00", expires_at=expires)
+    assert json.loads(message)["expiresAt"] == "2026-12-21T22:00:05.250000Z"
+    command = json_format.Parse(message, integration.DownlinkCommand())
+    assert command.expires_at.ToDatetime(tzinfo=dt.UTC) == expires
 
 
 def test_an_uplink_event_is_read_with_the_chirpstack_api_messages():

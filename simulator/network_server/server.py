@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import datetime as dt
 import heapq
 import itertools
 import json
@@ -34,6 +35,16 @@ DOWNLINK_TOPIC = re.compile(r"^application/([^/]+)/device/([0-9a-fA-F]{16})/comm
 DEVICE_FILTER = DEVICE_TOPIC.format(dev_eui="+")
 _DEVICE_TOPIC = re.compile("^" + re.escape(DEVICE_TOPIC).replace(r"\{dev_eui\}", "([0-9a-f]{16})") + "$")
 GATEWAY_ID = "0016c001ff1e5a00"
+
+
+def _expiry(value) -> float | None:
+    """A command's ``expiresAt`` (RFC 3339) as a POSIX time; absent or unreadable: never."""
+    if not isinstance(value, str):
+        return None
+    try:
+        return dt.datetime.fromisoformat(value.replace("Z", "+00:00")).timestamp()
+    except ValueError:
+        return None
 
 
 @dataclass
@@ -213,6 +224,22 @@ class VirtualNetworkServer:
                 },
             )
             return "too_large"
+        return self._try_send(application_id, dev_eui, item_id, fport, data, _expiry(body.get("expiresAt")))
+
+    def _try_send(
+        self, application_id: str, dev_eui: str, item_id: str, fport: int, data: bytes, expires_at: float | None
+    ) -> str:
+        """Send the queue item now or when the gateway's duty cycle allows, as ChirpStack does:
+        a refusal is logged (``DOWNLINK_GATEWAY``) and the item kept, until it expires."""
+        if expires_at is not None and time.time() >= expires_at:
+            self.publish_log(
+                application_id,
+                dev_eui,
+                integration.LogCode.EXPIRED,
+                "Device queue-item discarded because it has expired",
+                {"queue_item_id": item_id},
+            )
+            return "expired"
         scale = self.settings.airtime_scale
         duration = self.rate.downlink_airtime_ms(len(data)) / 1000 * scale
         now = time.monotonic()
@@ -223,14 +250,15 @@ class VirtualNetworkServer:
                 and scale > 0
                 and now < gateway.next_allowed - (duration / self.duty * self.settings.duty_tolerance)
             ):
-                refused = True
+                retry_in = gateway.next_allowed - now
             else:
-                refused = False
+                retry_in = None
                 start = max(now, gateway.free_at)
                 gateway.free_at = start + duration
                 gateway.next_allowed = start + duration / self.duty
-        if refused:
+        if retry_in is not None:
             self.publish_log(application_id, dev_eui, integration.LogCode.DOWNLINK_GATEWAY, "DUTY_CYCLE_OVERFLOW", {})
+            self._later(retry_in, lambda: self._try_send(application_id, dev_eui, item_id, fport, data, expires_at))
             return "duty_cycle"
         done_in = gateway.free_at - now
 

@@ -1,11 +1,13 @@
 """The virtual network server answers downlinks as ChirpStack and a node running the firmware would."""
 
 import base64
+import datetime as dt
 import json
 import time
 import uuid
 
 import pytest
+from chirpstack_api import integration
 from google.protobuf import json_format
 
 from configs import codec
@@ -64,16 +66,18 @@ def server(monkeypatch):
     ns.stop()
 
 
-def downlink(data: bytes, item=None):
-    return json.dumps(
-        {
-            "id": str(item or uuid.uuid4()),
-            "devEui": EUI,
-            "confirmed": False,
-            "fPort": 10,
-            "data": base64.b64encode(data).decode(),
-        }
-    ).encode()
+def downlink(data: bytes, item=None, expires_in_s=None):
+    command = {
+        "id": str(item or uuid.uuid4()),
+        "devEui": EUI,
+        "confirmed": False,
+        "fPort": 10,
+        "data": base64.b64encode(data).decode(),
+    }
+    if expires_in_s is not None:
+        expires = dt.datetime.now(dt.UTC) + dt.timedelta(seconds=expires_in_s)
+        command["expiresAt"] = expires.isoformat().replace("+00:00", "Z")
+    return json.dumps(command).encode()
 
 
 def wait_for(events, count):
@@ -114,13 +118,39 @@ def test_a_payload_too_long_for_the_data_rate_is_discarded_with_chirpstacks_log(
     }
 
 
-def test_with_real_air_time_the_gateway_refuses_downlinks_over_its_duty_cycle(monkeypatch):
-    ns = VirtualNetworkServer("mqtt://127.0.0.1:1", Settings(airtime_scale=1.0, enforce_duty_cycle=True))
+@pytest.fixture
+def paced(monkeypatch):
+    # 1 % of real air time: a one-byte SF12 downlink takes ~10 ms and then the 10 % duty
+    # cycle keeps the gateway off the air for ~0.1 s.
+    ns = VirtualNetworkServer("mqtt://127.0.0.1:1", Settings(airtime_scale=0.01, enforce_duty_cycle=True))
     events = []
     monkeypatch.setattr(ns, "_publish", lambda app, eui, kind, message: events.append((kind, message)))
+    ns.start()
+    yield ns, events
+    ns.stop()
+
+
+def test_a_downlink_over_the_gateways_duty_cycle_is_logged_kept_and_sent_when_it_may(paced):
+    ns, events = paced
+    first, second = uuid.uuid4(), uuid.uuid4()
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00", first)) == "scheduled"
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00", second, expires_in_s=60)) == "duty_cycle"
+    wait_for(events, 5)
+    kinds = [(kind, getattr(message, "queue_item_id", getattr(message, "description", ""))) for kind, message in events]
+    assert ("log", "DUTY_CYCLE_OVERFLOW") in kinds
+    assert [item for kind, item in kinds if kind == "txack"] == [str(first), str(second)]
+    assert [kind for kind, _ in events].count("up") == 2
+
+
+def test_a_kept_downlink_that_expires_before_the_gateway_may_send_it_is_dropped_with_an_expired_log(paced):
+    ns, events = paced
+    late = uuid.uuid4()
     assert ns.handle_downlink("app", EUI, downlink(b"\x00")) == "scheduled"
-    assert ns.handle_downlink("app", EUI, downlink(b"\x00")) == "duty_cycle"
-    assert events[-1][1].description == "DUTY_CYCLE_OVERFLOW"
+    assert ns.handle_downlink("app", EUI, downlink(b"\x00", late, expires_in_s=0.02)) == "duty_cycle"
+    wait_for(events, 4)
+    expired = [message for kind, message in events if kind == "log" and message.code == integration.LogCode.EXPIRED]
+    assert [dict(message.context) for message in expired] == [{"queue_item_id": str(late)}]
+    assert str(late) not in [message.queue_item_id for kind, message in events if kind == "txack"]
 
 
 def test_malformed_downlinks_are_ignored(server):
