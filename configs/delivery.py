@@ -285,6 +285,29 @@ def mark_sent(node: Node, downlink_id: uuid.UUID) -> str:
     return "handled"
 
 
+def mark_queued_by_network_server(node: Node, downlink_id: uuid.UUID) -> str:
+    """The network server has the downlink in its queue (The Things Stack's ``down/queued``).
+
+    A row already published needs nothing more. A row put back to queued (the broker's
+    acknowledgement was lost, so we took the publish for failed) is published after all.
+    """
+    row = NodeConfiguration.objects.select_related("node__testbed").filter(downlink_id=downlink_id, node=node).first()
+    if row is None:
+        return "unknown_downlink"
+    with transaction.atomic():
+        if not NodeConfiguration.objects.filter(pk=row.pk, state=State.QUEUED).update(
+            state=State.PUBLISHED, published_at=timezone.now(), reason=""
+        ):
+            return "handled" if row.state == State.PUBLISHED else "duplicate"
+        emit(
+            row.node.testbed,
+            "delivery.published",
+            f"{row.describe_light()} for {_who(row)} is in the network server's queue after all.",
+            data=_data(row, State.PUBLISHED),
+        )
+    return "handled"
+
+
 def _matches(row: NodeConfiguration, report: codec.ConfigReport) -> bool:
     light = row.light
     if report.modulation != light.modulation:

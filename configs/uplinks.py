@@ -78,6 +78,11 @@ def txack(node: Node, event: Event) -> str:
     return delivery.mark_sent(node, event.downlink_id)
 
 
+@uplinks.register(EventKind.QUEUED)
+def queued(node: Node, event: Event) -> str:
+    return delivery.mark_queued_by_network_server(node, event.downlink_id)
+
+
 @uplinks.register(EventKind.ACK)
 def ack(node: Node, event: Event) -> str:
     # An ack that names no downlink cannot be told from a forged or garbled one: it

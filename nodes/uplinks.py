@@ -175,11 +175,7 @@ def handle_message(
         return Outcome("malformed", str(exc))
     if event is None:
         return Outcome("ignored", "not an event topic")
-    node = (
-        nodes.get(event.dev_eui)
-        if nodes
-        else _in_service().filter(dev_eui=event.dev_eui).first()
-    )
+    node = nodes.get(event.dev_eui) if nodes else _in_service().filter(dev_eui=event.dev_eui).first()
     if node is None or not _same_application(ns, node, event.application_id):
         warn(
             testbeds_of_application(ns, event.application_id),
@@ -188,6 +184,15 @@ def handle_message(
             {"dev_eui": event.dev_eui, "application_id": event.application_id, "kind": str(event.kind)},
         )
         return Outcome("unknown_device", event.dev_eui)
+    if event.simulated:
+        warn(
+            [node.testbed],
+            "network_server.simulated_uplink",
+            f"The network server's console simulated a fPort {event.fport} uplink of {node.name} "
+            f"({node.dev_eui}), {bytes(event.data).hex()[:64]}: shown here, not taken as the node's word.",
+            {"dev_eui": node.dev_eui, "fport": event.fport, "data_hex": bytes(event.data).hex()[:484]},
+        )
+        return Outcome("simulated", event.dev_eui)
     handler = _handlers.get((event.kind, event.fport)) or _handlers.get((event.kind, None))
     if handler is None:
         logger.debug("no handler for %s fPort %s from %s", event.kind, event.fport, node.dev_eui)

@@ -1,6 +1,8 @@
 """What the listener does to node configurations: txack → sent, report → applied/failed, errors, timeouts."""
 
+import base64
 import datetime as dt
+import json
 import uuid
 
 import pytest
@@ -315,3 +317,37 @@ def test_the_sweep_gives_rows_a_dead_worker_left_new_slots_and_tasks(configurati
     assert TraceEvent.objects.get(kind="delivery.rescheduled").level == "warning"
     uplinks.sweep()
     assert len(scheduled) == 1  # not again while its new slot is ahead
+
+
+def tts_message(row, kind: str, body: dict):
+    from nodes.network_servers.tts import TheThingsStack
+
+    ids = {"device_id": f"eui-{row.node.dev_eui}", "dev_eui": row.node.dev_eui.upper()}
+    payload = json.dumps({"end_device_ids": ids, **body}).encode()
+    tts = TheThingsStack(api_url="http://127.0.0.1:1", api_key="k")
+    return handle_message(f"v3/app-a/devices/eui-{row.node.dev_eui}/{kind}", payload, network_server=tts)
+
+
+def test_tts_down_queued_publishes_a_row_we_had_taken_for_unpublished_and_leaves_a_published_one(configuration):
+    row = configuration.node_configurations.select_related("node").get(position=0)
+    queued = {"downlink_queued": {"correlation_ids": [f"vlp:downlink:{row.downlink_id}"]}}
+    assert tts_message(row, "down/queued", queued).status == "handled"
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED and row.published_at is not None
+    assert tts_message(row, "down/queued", queued).status == "handled"
+    assert TraceEvent.objects.filter(kind="delivery.published").count() == 1
+
+
+def test_a_simulated_report_is_traced_and_applies_nothing(configuration):
+    row = published(configuration)
+    body = codec.encode_report(
+        codec.ConfigReport(codec.ReportResult.APPLIED, codec.Modulation.PWM, row.frequency_hz * 1000, 50, 0)
+    )
+    up = {
+        "simulated": True,
+        "uplink_message": {"f_port": 2, "f_cnt": 3, "frm_payload": base64.b64encode(body).decode()},
+    }
+    assert tts_message(row, "up", up).status == "simulated"
+    row.refresh_from_db()
+    assert row.state == State.PUBLISHED
+    assert TraceEvent.objects.get(kind="network_server.simulated_uplink").level == "warning"

@@ -27,6 +27,7 @@ class EventKind(enum.StrEnum):
     TXACK = "txack"
     LOG = "log"
     STATUS = "status"
+    QUEUED = "queued"  # the network server took the downlink into its queue (The Things Stack)
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,9 @@ class Event:
     description: str = ""
     context: Mapping[str, str] = field(default_factory=dict)
     dev_addr: str = ""
+    # An uplink the network server's console made up (The Things Stack's "simulate uplink"):
+    # shown in the trace, never taken as the node's word.
+    simulated: bool = False
 
 
 class MalformedEvent(ValueError):

@@ -97,6 +97,8 @@ class ChirpStackFormats(NetworkServer):
             kind = EventKind(kind_name)
         except ValueError:
             return None  # location, integration, …: events we do not use
+        if kind not in _MESSAGES:
+            return None  # a kind of another network server's (queued): ChirpStack has no such event
         known = {"application_id": application_id, "dev_eui": dev_eui}
         try:
             body = json.loads(bytes(payload).decode("utf-8"))

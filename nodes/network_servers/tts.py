@@ -33,7 +33,11 @@ from nodes.network_servers.base import (
     NetworkServerUnavailable,
 )
 
-_EVENT_TOPIC = re.compile(r"^v3/([^/#+]+)/devices/([^/#+]+)/(up|join|down/sent|down/ack|down/nack|down/failed)$")
+_EVENT_TOPIC = re.compile(
+    r"^v3/([^/#+]+)/devices/([^/#+]+)/(up|join|down/queued|down/sent|down/ack|down/nack|down/failed)$"
+)
+# LoRaWAN 1.0.x devices without a JoinEUI (AppEUI) use zeros; the Join Server refuses none at all.
+DEFAULT_JOIN_EUI = "0000000000000000"
 _CORRELATION = "vlp:downlink:"
 _HEX16 = re.compile(r"^[0-9a-fA-F]{16}$")
 
@@ -158,6 +162,7 @@ class TheThingsStack(NetworkServer):
                 fport=fport,
                 fcnt=fcnt,
                 data=self._bytes(up.get("frm_payload", ""), known),
+                simulated=body.get("simulated") is True,
             )
         if kind == "join":
             join = self._section(body, "join_accept", known)
@@ -168,6 +173,12 @@ class TheThingsStack(NetworkServer):
                 dev_addr=str(ids.get("dev_addr", "")),
                 context={"session_key_id": str(join.get("session_key_id", ""))},
             )
+        if kind == "down/queued":
+            queued = self._section(body, "downlink_queued", known)
+            downlink_id = _correlated_downlink(queued.get("correlation_ids"))
+            if downlink_id is None:
+                return None  # a downlink someone else queued
+            return Event(EventKind.QUEUED, **common, downlink_id=downlink_id)
         if kind == "down/sent":
             sent = self._section(body, "downlink_sent", known)
             downlink_id = _correlated_downlink(sent.get("correlation_ids"))
@@ -250,9 +261,8 @@ class TheThingsStack(NetworkServer):
             "device_id": self.device_id(device.dev_eui),
             "dev_eui": device.dev_eui.upper(),
             "application_ids": {"application_id": self._app(device.application_id)},
+            "join_eui": (device.join_eui or DEFAULT_JOIN_EUI).upper(),
         }
-        if device.join_eui:
-            ids["join_eui"] = device.join_eui.upper()
         return ids
 
     def create_device(self, device: Device, app_key: str) -> None:
@@ -273,15 +283,7 @@ class TheThingsStack(NetworkServer):
                         "application_server_address": host,
                         "join_server_address": host,
                     },
-                    "field_mask": {
-                        "paths": [
-                            "name",
-                            "description",
-                            "network_server_address",
-                            "application_server_address",
-                            "join_server_address",
-                        ]
-                    },
+                    # CreateEndDeviceRequest has no field mask: the Identity Server stores what is given.
                 },
                 "register the device in the Identity Server",
                 f"{path}",

@@ -333,6 +333,30 @@ def test_tts_uplinks_and_downlink_events_are_read():
     assert failed.description == "application downlink payload too long"
 
 
+def tts_event(kind: str, body: dict):
+    ids = {"device_id": f"eui-{EUI}", "dev_eui": EUI.upper(), "application_ids": {"application_id": "vlp-lab"}}
+    return tts.parse_event(
+        f"v3/{TTS_APP}/devices/eui-{EUI}/{kind}", json.dumps({"end_device_ids": ids, **body}).encode()
+    )
+
+
+def test_tts_down_queued_confirms_our_push_and_a_queued_downlink_of_someone_else_is_ignored():
+    downlink_id = uuid.uuid4()
+    queued = tts_event("down/queued", {"downlink_queued": {"correlation_ids": [f"vlp:downlink:{downlink_id}"]}})
+    assert (queued.kind, queued.downlink_id) == (EventKind.QUEUED, downlink_id)
+    assert tts_event("down/queued", {"downlink_queued": {"correlation_ids": ["as:downlink:01H"]}}) is None
+
+
+def test_a_tts_console_simulated_uplink_is_marked_simulated():
+    up = {"uplink_message": {"f_port": 2, "f_cnt": 1, "frm_payload": "AAE="}}
+    assert tts_event("up", {**up, "simulated": True}).simulated is True
+    assert tts_event("up", up).simulated is False
+
+
+def test_a_chirpstack_topic_of_a_kind_only_another_server_has_is_not_an_event():
+    assert chirpstack.parse_event(f"application/{APP}/device/{EUI}/event/queued", b"{}") is None
+
+
 @pytest.mark.parametrize(
     "payload",
     [
@@ -390,6 +414,9 @@ def test_tts_creates_in_identity_join_network_and_application_servers_in_that_or
     assert all(auth == "Bearer NNSXS.key" for *_, auth in server.requests)
     assert server.requests[1][2]["end_device"]["root_keys"]["app_key"]["key"] == APP_KEY.upper()
     assert server.requests[2][2]["end_device"]["supports_class_c"] is True
+    # CreateEndDeviceRequest has no field mask; a device without a JoinEUI gets LoRaWAN 1.0.x's zeros.
+    assert "field_mask" not in server.requests[0][2]
+    assert {body["end_device"]["ids"]["join_eui"] for _, _, body, _ in server.requests} == {"0000000000000000"}
 
 
 def test_a_tts_refusal_midway_undoes_the_steps_done(tts_api):
