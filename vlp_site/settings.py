@@ -218,6 +218,12 @@ if NETWORK_SERVER == "chirpstack" and not (CHIRPSTACK_API_URL and CHIRPSTACK_API
     raise ImproperlyConfigured("NETWORK_SERVER=chirpstack needs CHIRPSTACK_API_URL and CHIRPSTACK_API_TOKEN")
 if NETWORK_SERVER == "tts" and not (TTS_API_URL and TTS_API_KEY):
     raise ImproperlyConfigured("NETWORK_SERVER=tts needs TTS_API_URL and TTS_API_KEY")
+if NETWORK_SERVER == "tts" and MQTT_LISTENER_SHARE_GROUP:
+    # TTS's MQTT server refuses $share/… subscriptions (and keeps no session for a client).
+    raise ImproperlyConfigured(
+        "MQTT_LISTENER_SHARE_GROUP cannot be used with NETWORK_SERVER=tts: The Things Stack's MQTT server "
+        "refuses shared subscriptions; run one listener"
+    )
 
 # --- Robots: the server connects to a robot's address, so only these origins
 # (scheme://host:port) may be one; the default is the virtual robot of `make run`.

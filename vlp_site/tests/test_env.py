@@ -106,3 +106,14 @@ def test_an_https_deployment_passes_djangos_deploy_checks():
         cwd=root, env=env, capture_output=True, text=True, timeout=120,
     )
     assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_a_share_group_with_the_things_stack_is_refused_at_start_up(tmp_path):
+    result = _settings_in_subprocess(
+        VLP_DATA_DIR=str(tmp_path),
+        NETWORK_SERVER="tts",
+        TTS_API_URL="https://eu1.cloud.thethings.network",
+        TTS_API_KEY="NNSXS.key",
+        MQTT_LISTENER_SHARE_GROUP="vlp",
+    )
+    assert result.returncode != 0 and "refuses shared subscriptions" in result.stderr
