@@ -9,7 +9,11 @@ the lens lands on::
 
 i.e. ``(u−cx, v−cy)·h/f = R(−θ)·(P−t)``: a rotation with a known scale, which is
 what makes a closed-form rigid fit enough to localise (see :mod:`detection.localise`).
-Rows are exposed one after another, one every ``row_time_us``.
+Sensor rows are exposed one after another, one every ``row_time_us``; ``readout_axis``
+says which image axis they advance along: ``"y"`` (the default) when the sensor's rows
+are the image's rows, ``"x"`` when they are its columns (a phone photograph stored
+portrait from a sensor read landscape). The stripes of a blinking light lie across
+that axis and are read along it.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+READOUT_AXES = ("y", "x")  # image axis the sensor's rows advance along: rows (y) or columns (x)
 
 
 @dataclass(frozen=True)
@@ -30,6 +36,13 @@ class Camera:
     row_time_us: float | None = None
     height_m: float | None = None
     exposure_us: float | None = None
+    readout_axis: str = "y"
+
+    def __post_init__(self) -> None:
+        if self.readout_axis is None:  # a stored camera from before the field: rows
+            object.__setattr__(self, "readout_axis", "y")
+        if self.readout_axis not in READOUT_AXES:
+            raise ValueError(f"readout_axis must be one of {', '.join(READOUT_AXES)}, not {self.readout_axis!r}")
 
     def resolved(self, width: int, height: int) -> Camera:
         """This camera with the principal point defaulted to the frame centre."""
@@ -54,6 +67,7 @@ class Camera:
             "row_time_us": self.row_time_us,
             "height_m": self.height_m,
             "exposure_us": self.exposure_us,
+            "readout_axis": self.readout_axis,
         }
 
 

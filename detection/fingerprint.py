@@ -53,6 +53,7 @@ import numpy as np
 
 from detection.camera import Camera
 from detection.detectors.base import Detection, LazyGray
+from detection.detectors.photo import line_profile
 from detection.fingerprint_kernels import (
     WHOLE_SENSOR,
     colour_row_profile,
@@ -347,6 +348,89 @@ def read_stripes(
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, duty_range)
+
+
+# --- along either axis, and photographs ---------------------------------------------
+
+# A photograph's node (the ``photo`` detector's) is a soft glow whose stripes fade out
+# well past its disk: its profile runs this many times the blob's half extent along
+# the readout axis, and averages a band as wide across it.
+PHOTO_PROFILE_REACH = 1.5
+PHOTO_ENVELOPE_SHARE = 4  # the envelope is the profile smoothed over 1/this of its length
+PHOTO_MIN_DEPTH = 0.12  # the swing over the envelope a readable profile shows (photo.MIN_STRIPE_DEPTH)
+PHOTO_ZERO_PAD = 16  # the periodogram's grid is this many times finer than 1/n
+CROP_PAD_PX = 16  # beyond the disk, a transposed crop keeps the halo the reading looks at
+
+
+def read_node(gray, det: Detection, camera: Camera | None, background: float | None = None) -> StripeReading:
+    """The fingerprint of one detection, its stripes read along the camera's readout axis.
+
+    A photograph's detection is read by :func:`read_photo_stripes`; any other along the
+    rows by :func:`read_stripes` (on a transposed crop round it when the sensor's rows
+    are the image's columns)."""
+    if camera is None or not camera.row_time_us:
+        return StripeReading(None, "no_row_time")
+    if det.extra.get("method") == "photo":
+        return read_photo_stripes(gray, det, camera)
+    if camera.readout_axis == "y":
+        return read_stripes(gray, det, camera, background)
+    h, w = gray.shape
+    pad = det.radius * 1.1 + CROP_PAD_PX
+    x0, x1 = max(0, int(det.cx - pad)), min(w, int(math.ceil(det.cx + pad)))
+    y0, y1 = max(0, int(det.cy - pad)), min(h, int(math.ceil(det.cy + pad)))
+    crop = np.ascontiguousarray(gray[y0:y1, x0:x1].T)
+    turned = Detection(det.cy - y0, det.cx - x0, det.radius, det.score, det.bbox)
+    return read_stripes(crop, turned, camera, background)
+
+
+def photo_profile(gray, det: Detection, axis: str) -> np.ndarray:
+    """A photograph's node profile along the readout axis, as a swing over its smooth
+    envelope (level / envelope − 1): the stripes multiply the glow's fall-off."""
+    reach = PHOTO_PROFILE_REACH * float(det.extra.get("reach") or det.radius)
+    prof = line_profile(gray, det.cx, det.cy, reach, axis)
+    n = prof.size
+    if n < MIN_ROWS:
+        return np.empty(0)
+    k = max(3, (n // PHOTO_ENVELOPE_SHARE) | 1)
+    pad = np.pad(prof, k // 2, mode="reflect")
+    envelope = np.convolve(pad, np.ones(k) / k, mode="valid")
+    return prof / np.maximum(envelope, 1.0) - 1.0
+
+
+def read_photo_stripes(gray, det: Detection, camera: Camera) -> StripeReading:
+    """A photograph's node: the peak of the periodogram (windowed, zero-padded FFT) of
+    its profile's swing, over periods from two rows to half the profile, refined by a
+    parabola through the peak. The swing profile is kept on the detection
+    (``extra["stripe_profile"]``) for identification by known lights
+    (:func:`detection.identify.explained_by`). The duty cycle is not read (a glow's
+    fall-off within a period biases it), so it is left unbounded."""
+    y = photo_profile(gray, det, camera.readout_axis)
+    n = y.size
+    if n < MIN_ROWS:
+        return StripeReading(None, "too_few_periods")
+    det.extra["stripe_profile"] = y
+    depth = float(math.sqrt(2.0) * y.std())
+    if depth < PHOTO_MIN_DEPTH:
+        return StripeReading(None, "washed_out", 0.0, depth)
+    size = PHOTO_ZERO_PAD * n
+    power = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(n), size)) ** 2
+    freqs = np.fft.rfftfreq(size)
+    band = (freqs >= MIN_PERIODS / n) & (freqs <= PEAK_MAX_FREQUENCY)
+    if not band.any():
+        return StripeReading(None, "too_few_periods", 0.0, depth)
+    i = int(np.argmax(np.where(band, power, 0.0)))
+    shift = 0.0
+    if 0 < i < power.size - 1:
+        a, b, c = np.log(power[i - 1 : i + 2] + 1e-12)
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+    f = (i + shift) / size  # cycles a row
+    periods = f * n
+    total = float(power[1:].sum())
+    r2 = float(power[max(0, i - PHOTO_ZERO_PAD) : i + PHOTO_ZERO_PAD + 1].sum() / total) if total > 0 else 0.0
+    frequency = 1e6 * f / float(camera.row_time_us)
+    confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * PHOTO_MIN_DEPTH))
+    fp = Fingerprint("pwm", frequency, 0.5, round(float(max(0.0, confidence)), 3))
+    return StripeReading(fp, None, periods, depth, r2, (0.0, 1.0))
 
 
 def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -5,6 +5,16 @@ from the node's applied light in units of the tolerances (frequency relative,
 duty absolute, modulation a fixed penalty); pairs outside tolerance cannot be
 matched. ``scipy.optimize.linear_sum_assignment`` then picks the cheapest
 one-to-one assignment, so two detections never claim one node.
+
+A detection that kept its stripe profile (a photograph's, see
+:func:`detection.fingerprint.read_photo_stripes`) is named instead by how well each
+candidate light explains that profile (:func:`explained_by`: the share of its swing
+a light's fundamental and harmonics, at the light's period in rows given the row
+time, account for, harmonics the exposure averages away left out). The best
+candidate names it when it explains enough and clearly more than the runner-up; when
+two explain it about equally well it stays unknown, with the margin
+(``extra["identity"]``). The free frequency reading, which a glow's few periods can
+put a few per cent off, does not decide: the known lights do.
 """
 
 from __future__ import annotations
@@ -14,10 +24,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from detection.camera import Camera
 from detection.detectors.base import Detection
 from detection.lights import Fingerprint, NodeLight
 
 FORBIDDEN = 1e6
+# Naming by known lights: the best candidate must explain this share of the profile's
+# swing, and this much more of it than the second best (else "unknown", margin kept).
+MIN_EXPLAINED = 0.3
+MIN_MARGIN = 0.1
+HARMONICS = 3  # fundamental and two harmonics fitted at a candidate's period
+HARMONIC_WEIGHT = 0.5  # what the harmonics add to the fundamental's share counts this much
+# A harmonic the exposure averages to below this share of its amplitude is left out
+# (it cannot show, and fitting it would only fit noise).
+MIN_HARMONIC_GAIN = 0.1
+# A light's clock and the row time are each known to a few tenths of a per cent: a
+# candidate is fitted at the best of these relative offsets from its frequency.
+FREQUENCY_SLACK = np.linspace(-0.01, 0.01, 5)
 
 
 @dataclass(frozen=True)
@@ -63,12 +86,96 @@ def pair_cost(
     return cost
 
 
-def identify(detections: list[Detection], nodes: list[NodeLight], tol: Tolerance | None = None) -> None:
-    """Set ``node`` on every detection matched within tolerance (others stay None)."""
+def explained_by(profile: np.ndarray, frequency_hz: float, row_time_us: float, exposure_us: float | None = None) -> float:
+    """How well (0–1) a light blinking at ``frequency_hz`` explains a stripe profile's
+    swing (one value a sensor row): the share of its variance the light's fundamental
+    explains (a least-squares sine at that period in rows, over a linear trend), plus
+    HARMONIC_WEIGHT of the share its harmonics add (each the exposure would average
+    away left out), at the best of FREQUENCY_SLACK's offsets.
+
+    Harmonics count less than the fundamental: a light at half the frequency has the
+    true light's fundamental among its harmonics, and would explain its stripes as well."""
+    y = np.asarray(profile, dtype=float)
+    n = y.size
+    if n < 8 or frequency_hz <= 0 or row_time_us <= 0:
+        return 0.0
+    y = y - y.mean()
+    total = float(y @ y)
+    if total <= 0:
+        return 0.0
+    rows = np.arange(n, dtype=float)
+    trend = np.column_stack([np.ones(n), rows - rows.mean()])
+    best = 0.0
+    for slack in FREQUENCY_SLACK:
+        f = frequency_hz * (1.0 + slack) * row_time_us * 1e-6  # cycles a row
+        if f >= 0.5:
+            continue  # past the rows' Nyquist limit: the rows cannot show it
+        phase = 2 * np.pi * f * rows
+        basis = np.column_stack([trend, np.cos(phase), np.sin(phase)])
+        fundamental = _explained(basis, y, total)
+        for k in range(2, HARMONICS + 1):
+            if k * f >= 0.5:
+                break
+            if exposure_us and abs(np.sinc(k * frequency_hz * exposure_us * 1e-6)) < MIN_HARMONIC_GAIN:
+                continue
+            basis = np.column_stack([basis, np.cos(k * phase), np.sin(k * phase)])
+        with_harmonics = _explained(basis, y, total) if basis.shape[1] > 4 else fundamental
+        best = max(best, fundamental + HARMONIC_WEIGHT * (with_harmonics - fundamental))
+    return best
+
+
+def _explained(basis: np.ndarray, y: np.ndarray, total: float) -> float:
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    residual = y - basis @ coef
+    return max(0.0, 1.0 - float(residual @ residual) / total)
+
+
+def name_by_profile(det: Detection, nodes: list[NodeLight], camera: Camera) -> list[float]:
+    """Each node's share of the detection's profile explained; records the verdict in
+    ``det.extra["identity"]`` (best, runner-up, margin, or why unknown)."""
+    profile = det.extra["stripe_profile"]
+    shares = [explained_by(profile, n.frequency_hz, camera.row_time_us, camera.exposure_us) for n in nodes]
+    order = np.argsort(shares)[::-1]
+    best = int(order[0])
+    second = float(shares[order[1]]) if len(nodes) > 1 else 0.0
+    margin = float(shares[best]) - second
+    verdict = {"best": nodes[best].name, "explained": round(float(shares[best]), 3), "margin": round(margin, 3)}
+    if shares[best] < MIN_EXPLAINED:
+        verdict["unknown"] = "no known light explains its stripes"
+    elif margin < MIN_MARGIN:
+        verdict["unknown"] = f"{nodes[best].name} and {nodes[int(order[1])].name} explain it equally well"
+    det.extra["identity"] = verdict
+    return shares
+
+
+def identify(
+    detections: list[Detection], nodes: list[NodeLight], tol: Tolerance | None = None, camera: Camera | None = None
+) -> None:
+    """Set ``node`` on every detection matched within tolerance (others stay None).
+
+    With the camera's row time, a detection that kept its stripe profile is named by
+    the known lights that explain it (:func:`name_by_profile`), one-to-one."""
     tol = tol or DEFAULT_TOLERANCE
     for d in detections:
         d.node = None
-    readable = [i for i, d in enumerate(detections) if d.fingerprint is not None]
+    by_profile = []
+    if camera is not None and camera.row_time_us and nodes:
+        by_profile = [i for i, d in enumerate(detections) if d.extra.get("stripe_profile") is not None]
+    if by_profile:
+        cost = []
+        for i in by_profile:
+            shares = name_by_profile(detections[i], nodes, camera)
+            verdict = detections[i].extra["identity"]
+            # Only its best light may name it; two detections best explained by one light share it by the fit.
+            cost.append(
+                [1.0 - s if "unknown" not in verdict and n.name == verdict["best"] else FORBIDDEN
+                 for s, n in zip(shares, nodes, strict=True)]
+            )  # fmt: skip
+        rows, cols = linear_sum_assignment(np.array(cost))
+        for r, j in zip(rows.tolist(), cols.tolist(), strict=True):
+            if cost[r][j] < FORBIDDEN:
+                detections[by_profile[r]].node = nodes[j].name
+    readable = [i for i, d in enumerate(detections) if d.fingerprint is not None and i not in by_profile]
     if not readable or not nodes:
         return
     cost = [

@@ -11,11 +11,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-from detection.camera import Camera
+from detection.camera import READOUT_AXES, Camera
 from detection.lights import MODULATIONS, NodeLight
 
 CAMERA_REQUIRED = ("focal_px", "height_m")
-CAMERA_OPTIONAL = ("cx", "cy", "row_time_us", "exposure_us")
+CAMERA_OPTIONAL = ("cx", "cy", "row_time_us", "exposure_us", "readout_axis")
 NODE_KEYS = ("name", "x", "y", "modulation", "frequency_hz", "duty_cycle")
 MAX_JSON_BYTES = 4 * 1024 * 1024
 
@@ -55,10 +55,12 @@ def _number(where: str, key: str, value: Any, positive: bool = False, allow_none
 
 
 def parse_camera(data: Any, where: str = "camera") -> Camera:
-    """A :class:`Camera` from ``{"focal_px", "height_m", ["cx", "cy", "row_time_us", "exposure_us"]}``.
+    """A :class:`Camera` from ``{"focal_px", "height_m", ["cx", "cy", "row_time_us", "exposure_us",
+    "readout_axis"]}``.
 
     ``cx``/``cy`` default to the frame centre; without ``row_time_us`` there are no
-    fingerprints.
+    fingerprints; ``readout_axis`` is ``"y"`` (sensor rows are image rows, the default)
+    or ``"x"`` (they are image columns: a portrait phone photograph).
     """
     if not isinstance(data, dict):
         raise InputError(f"{where}: must be a JSON object, got {type(data).__name__}")
@@ -69,6 +71,9 @@ def parse_camera(data: Any, where: str = "camera") -> Camera:
     for key in CAMERA_REQUIRED:
         if key not in data:
             raise InputError(f"{where}: missing key {key!r}")
+    axis = data.get("readout_axis", "y")
+    if axis not in READOUT_AXES:
+        raise InputError(f"{where}: 'readout_axis' must be one of {', '.join(map(repr, READOUT_AXES))}, got {axis!r}")
     return Camera(
         focal_px=_number(where, "focal_px", data["focal_px"], positive=True),
         height_m=_number(where, "height_m", data["height_m"], positive=True),
@@ -76,6 +81,7 @@ def parse_camera(data: Any, where: str = "camera") -> Camera:
         cy=_number(where, "cy", data.get("cy"), allow_none=True),
         row_time_us=_number(where, "row_time_us", data.get("row_time_us"), positive=True, allow_none=True),
         exposure_us=_number(where, "exposure_us", data.get("exposure_us"), positive=True, allow_none=True),
+        readout_axis=axis,
     )
 
 

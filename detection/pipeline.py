@@ -15,10 +15,10 @@ import numpy as np
 
 from detection import fingerprint, localise_kernels
 from detection.camera import Camera
-from detection.detectors import Detector, get_detector, kernels
+from detection.detectors import Detector, detect_along, get_detector, kernels
 from detection.detectors.base import Detection, LazyGray
 from detection.detectors.kernels import kth_smallest_u8
-from detection.fingerprint import read_stripes
+from detection.fingerprint import read_node
 from detection.identify import Tolerance, identify
 from detection.lights import NodeLight
 from detection.localise import PoseEstimate, localise
@@ -85,21 +85,21 @@ def process_frame(
     # Detectors and the fingerprints read gray levels where they need them only.
     gray = LazyGray(image)
     h, w = gray.shape
-    detections = det.detect(gray)
+    detections = detect_along(det, gray, camera.readout_axis if camera is not None else "y")
     cam = camera.resolved(w, h) if camera is not None else None
     if cam is not None and cam.row_time_us and detections:
         step = max(8, int(math.sqrt(h * w / 40_000)))  # some 40 000 samples at most
         sample = gray.sparse(step)
         background = float(kth_smallest_u8(sample, sample.size // 2))
         for d in detections:
-            reading = read_stripes(gray, d, cam, background)
+            reading = read_node(gray, d, cam, background)
             d.fingerprint = reading.fingerprint
             d.fingerprint_reason = reading.reason
             if reading.duty_range is not None:
                 d.extra["duty_range"] = reading.duty_range
     pose = None
     if nodes:
-        identify(detections, nodes, tolerance)
+        identify(detections, nodes, tolerance, cam)
         if cam is not None and cam.can_localise:
             pose = localise(detections, nodes, cam)
     elapsed = (time.perf_counter() - start) * 1000.0

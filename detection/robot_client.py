@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from detection.camera import Camera, Pose
+from detection.camera import READOUT_AXES, Camera, Pose
 from detection.imageio import ImageError, decode_image
 
 DIRECTIONS = ("forward", "backward", "left", "right", "rotate_left", "rotate_right", "stop")
@@ -85,6 +85,7 @@ class RobotFrame:
     row_time_us: float
     exposure_us: float
     focal_px: float
+    readout_axis: str = "y"  # X-Readout-Axis: the image axis the sensor's rows advance along
 
     def image(self) -> np.ndarray:
         """The frame's gray levels, for the pipeline (validated: see
@@ -101,6 +102,7 @@ class RobotFrame:
             row_time_us=self.row_time_us,
             exposure_us=self.exposure_us,
             height_m=height_m,
+            readout_axis=self.readout_axis,
         )
 
 
@@ -129,7 +131,16 @@ class RobotClient:
             row_time_us=self._header_number(headers, "X-Row-Time-Us"),
             exposure_us=self._header_number(headers, "X-Exposure-Us"),
             focal_px=self._header_number(headers, "X-Focal-Px"),
+            readout_axis=self._readout_axis(headers),
         )
+
+    @staticmethod
+    def _readout_axis(headers) -> str:
+        """``X-Readout-Axis`` (optional, ``y`` when absent): ``y`` or ``x``."""
+        value = (headers.get("X-Readout-Axis") or "y").strip().lower()
+        if value not in READOUT_AXES:
+            raise RobotError(f"GET /camera/frame: X-Readout-Axis must be y or x, got {value!r}")
+        return value
 
     def get_settings(self) -> dict:
         """``GET /camera/settings``."""

@@ -30,7 +30,7 @@ from nodes.models import Testbed
 from vlp_site.trace.choices import Level
 from vlp_site.trace.services import emit
 
-CAMERA_FIELDS = ("focal_px", "cx", "cy", "row_time_us", "height_m", "exposure_us")
+CAMERA_FIELDS = ("focal_px", "cx", "cy", "row_time_us", "height_m", "exposure_us", "readout_axis")
 
 
 def node_lights(testbed: Testbed) -> list[NodeLight]:

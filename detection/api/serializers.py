@@ -1,6 +1,7 @@
 from django.urls import reverse
 from rest_framework import serializers
 
+from detection.camera import READOUT_AXES
 from detection.detectors import available as available_detectors
 from detection.models import Capture, Robot
 from detection.robot_client import DIRECTIONS
@@ -61,6 +62,12 @@ class CaptureRequestSerializer(serializers.Serializer):
     row_time_us = FiniteFloatField(required=False, min_value=0.01)
     height_m = FiniteFloatField(required=False, min_value=0.01)
     exposure_us = FiniteFloatField(required=False, min_value=0)
+    readout_axis = serializers.ChoiceField(
+        choices=list(READOUT_AXES),
+        required=False,
+        help_text="Image axis the sensor's rows advance along: y (image rows, the default) or x (image columns, "
+        "a portrait phone photograph).",
+    )
 
     def validate_detector(self, value):
         if value and value not in available_detectors():

@@ -1,8 +1,11 @@
 """Detector registry: a name → a factory of objects with ``detect(image) -> list[Detection]``
 (``image`` a decoded frame or a :class:`~detection.detectors.base.LazyGray` of one).
 
-``blob`` (the default) is ours; ``cht`` is the thesis's pipeline, kept as the
-reference to measure against.
+``blob`` (the default) is ours (handing photographs of 8 MP and more to ``photo``);
+``cht`` is the thesis's pipeline, kept as the reference to measure against.
+A detector whose class sets ``reads_readout_axis`` takes the camera's readout axis
+(``detect(image, readout_axis)``); others are run on the transposed frame when the
+sensor's rows are the image's columns (:func:`detect_along`).
 """
 
 from __future__ import annotations
@@ -12,9 +15,10 @@ from typing import Protocol
 
 import numpy as np
 
-from detection.detectors.base import Detection, LazyGray
+from detection.detectors.base import Detection, LazyGray, detect_across_columns
 from detection.detectors.blob import BlobDetector
 from detection.detectors.cht import CHTDetector
+from detection.detectors.photo import PhotoDetector
 
 DEFAULT_DETECTOR = "blob"
 
@@ -23,6 +27,15 @@ class Detector(Protocol):
     name: str
 
     def detect(self, image: np.ndarray | LazyGray) -> list[Detection]: ...
+
+
+def detect_along(detector: Detector, gray: LazyGray, readout_axis: str = "y") -> list[Detection]:
+    """The detector's nodes of a frame whose sensor rows advance along ``readout_axis``."""
+    if getattr(detector, "reads_readout_axis", False):
+        return detector.detect(gray, readout_axis)
+    if readout_axis == "x":
+        return detect_across_columns(detector.detect, gray)
+    return detector.detect(gray)
 
 
 _REGISTRY: dict[str, Callable[[], Detector]] = {}
@@ -49,5 +62,6 @@ def get_detector(name: str | None = None) -> Detector:
 
 register("blob", BlobDetector)
 register("cht", CHTDetector)
+register("photo", PhotoDetector)
 
-__all__ = ["DEFAULT_DETECTOR", "Detection", "Detector", "available", "get_detector", "register"]
+__all__ = ["DEFAULT_DETECTOR", "Detection", "Detector", "available", "detect_along", "get_detector", "register"]

@@ -161,6 +161,21 @@ class without_ipp:  # noqa: N801 (a context manager, named as contextlib's are)
         cv2.ipp.setUseIPP(self._was)
 
 
+def transposed(det: Detection) -> Detection:
+    """The detection of a transposed frame in the frame's own coordinates (x and y swapped)."""
+    x, y, w, h = det.bbox
+    det.cx, det.cy = det.cy, det.cx
+    det.bbox = (y, x, h, w)
+    return det
+
+
+def detect_across_columns(detect, gray: LazyGray) -> list[Detection]:
+    """``detect`` (a detector that reads the sensor's rows as image rows) run on a frame
+    whose sensor rows are its columns: on the transposed frame, detections swapped back."""
+    full = gray.full if gray.full is not None else to_gray(gray)
+    return [transposed(d) for d in detect(LazyGray(cv2.transpose(full)))]
+
+
 def default_radius_range(width: int, height: int) -> tuple[float, float]:
     """Node radii worth looking for in a frame of this size, in pixels."""
     return 4.0, 0.3 * min(width, height)

@@ -66,9 +66,17 @@ import cv2
 import numpy as np
 
 from detection.detectors import kernels
-from detection.detectors.base import Detection, LazyGray, default_radius_range, make_detection, without_ipp
+from detection.detectors.base import (
+    Detection,
+    LazyGray,
+    default_radius_range,
+    detect_across_columns,
+    make_detection,
+    without_ipp,
+)
 from detection.detectors.circles import Fit, fit_circle_of_radius, fits_from_rows
 from detection.detectors.coarse import CoarseMap, coarse_regions
+from detection.detectors.photo import PhotoDetector
 
 MARGIN = 4  # px around a candidate searched for its rim
 STEP = 4  # px each side of a rim crossing over which its height is measured
@@ -123,6 +131,10 @@ TILTED_PANEL = (1.5, math.radians(10.0), 1.0, 0.04, 0.85)
 # A band with straight-looking ends is a node's middle stripe when its circle is
 # within this share of the frame's node size.
 BAND_SIZE_TOLERANCE = 0.1
+# Frames of this many pixels or more are photographs (a phone's 8–40 MP): their nodes
+# are soft glows hundreds of pixels wide, cut into bars by the stripes, which the
+# photograph detector finds on a shrunk copy (:mod:`.photo`).
+PHOTO_MIN_PX = 8_000_000
 
 
 @dataclass
@@ -195,9 +207,16 @@ class BlobDetector:
     same_size_nodes: bool = True
     size_tolerance: float = 0.35
 
-    def detect(self, image: np.ndarray | LazyGray) -> list[Detection]:
+    reads_readout_axis = True  # detect() takes the camera's readout axis (a class constant, not a setting)
+
+    def detect(self, image: np.ndarray | LazyGray, readout_axis: str = "y") -> list[Detection]:
+        gray = image if isinstance(image, LazyGray) else LazyGray(image)
+        if gray.shape[0] * gray.shape[1] >= PHOTO_MIN_PX:
+            return PhotoDetector().detect(gray, readout_axis)
+        if readout_axis == "x":
+            return detect_across_columns(self.detect, gray)
         with without_ipp():
-            return self._detect(image if isinstance(image, LazyGray) else LazyGray(image))
+            return self._detect(gray)
 
     def _detect(self, gray: LazyGray) -> list[Detection]:
         h, w = gray.shape
