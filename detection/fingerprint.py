@@ -360,6 +360,11 @@ PHOTO_ENVELOPE_SHARE = 4  # the envelope is the profile smoothed over 1/this of 
 PHOTO_MIN_DEPTH = 0.12  # the swing over the envelope a readable profile shows (photo.MIN_STRIPE_DEPTH)
 PHOTO_ZERO_PAD = 16  # the periodogram's grid is this many times finer than 1/n
 CROP_PAD_PX = 16  # beyond the disk, a transposed crop keeps the halo the reading looks at
+# The periodogram's peak over a few periods is a few per cent wide: the period is then
+# the one whose fundamental and harmonics explain most of the swing, on this grid of
+# relative offsets from the peak.
+PHOTO_REFINE = 1.0 + np.linspace(-0.05, 0.05, 41)
+PHOTO_HARMONICS = 3
 
 
 def read_node(gray, det: Detection, camera: Camera | None, background: float | None = None) -> StripeReading:
@@ -424,6 +429,8 @@ def read_photo_stripes(gray, det: Detection, camera: Camera) -> StripeReading:
         a, b, c = np.log(power[i - 1 : i + 2] + 1e-12)
         shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
     f = (i + shift) / size  # cycles a row
+    shares = [harmonic_share(y, f * k, PHOTO_HARMONICS) for k in PHOTO_REFINE]
+    f *= float(PHOTO_REFINE[int(np.argmax(shares))])
     periods = f * n
     total = float(power[1:].sum())
     r2 = float(power[max(0, i - PHOTO_ZERO_PAD) : i + PHOTO_ZERO_PAD + 1].sum() / total) if total > 0 else 0.0
@@ -431,6 +438,31 @@ def read_photo_stripes(gray, det: Detection, camera: Camera) -> StripeReading:
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * PHOTO_MIN_DEPTH))
     fp = Fingerprint("pwm", frequency, 0.5, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, (0.0, 1.0))
+
+
+def harmonic_share(y: np.ndarray, f: float, harmonics: int = 1, skip: tuple[int, ...] = ()) -> float:
+    """Share (0–1) of the variance of ``y`` (a value a row) that a linear trend plus
+    sines at ``f`` cycles a row and its harmonics up to ``harmonics`` (those below
+    the rows' Nyquist limit, and not in ``skip``) explain, by least squares."""
+    n = y.size
+    if n < 4 or not 0.0 < f < 0.5:
+        return 0.0
+    y = y - y.mean()
+    total = float(y @ y)
+    if total <= 0.0:
+        return 0.0
+    rows = np.arange(n, dtype=float)
+    columns = [np.ones(n), rows - rows.mean()]
+    phase = 2.0 * np.pi * f * rows
+    for k in range(1, harmonics + 1):
+        if k * f >= 0.5:
+            break
+        if k not in skip:
+            columns += [np.cos(k * phase), np.sin(k * phase)]
+    basis = np.column_stack(columns)
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    residual = y - basis @ coef
+    return max(0.0, 1.0 - float(residual @ residual) / total)
 
 
 def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -26,6 +26,7 @@ from scipy.optimize import linear_sum_assignment
 
 from detection.camera import Camera
 from detection.detectors.base import Detection
+from detection.fingerprint import harmonic_share
 from detection.lights import Fingerprint, NodeLight
 
 FORBIDDEN = 1e6
@@ -86,7 +87,9 @@ def pair_cost(
     return cost
 
 
-def explained_by(profile: np.ndarray, frequency_hz: float, row_time_us: float, exposure_us: float | None = None) -> float:
+def explained_by(
+    profile: np.ndarray, frequency_hz: float, row_time_us: float, exposure_us: float | None = None
+) -> float:
     """How well (0–1) a light blinking at ``frequency_hz`` explains a stripe profile's
     swing (one value a sensor row): the share of its variance the light's fundamental
     explains (a least-squares sine at that period in rows, over a linear trend), plus
@@ -96,38 +99,23 @@ def explained_by(profile: np.ndarray, frequency_hz: float, row_time_us: float, e
     Harmonics count less than the fundamental: a light at half the frequency has the
     true light's fundamental among its harmonics, and would explain its stripes as well."""
     y = np.asarray(profile, dtype=float)
-    n = y.size
-    if n < 8 or frequency_hz <= 0 or row_time_us <= 0:
+    if y.size < 8 or frequency_hz <= 0 or row_time_us <= 0:
         return 0.0
-    y = y - y.mean()
-    total = float(y @ y)
-    if total <= 0:
-        return 0.0
-    rows = np.arange(n, dtype=float)
-    trend = np.column_stack([np.ones(n), rows - rows.mean()])
     best = 0.0
     for slack in FREQUENCY_SLACK:
         f = frequency_hz * (1.0 + slack) * row_time_us * 1e-6  # cycles a row
         if f >= 0.5:
             continue  # past the rows' Nyquist limit: the rows cannot show it
-        phase = 2 * np.pi * f * rows
-        basis = np.column_stack([trend, np.cos(phase), np.sin(phase)])
-        fundamental = _explained(basis, y, total)
-        for k in range(2, HARMONICS + 1):
-            if k * f >= 0.5:
-                break
-            if exposure_us and abs(np.sinc(k * frequency_hz * exposure_us * 1e-6)) < MIN_HARMONIC_GAIN:
-                continue
-            basis = np.column_stack([basis, np.cos(k * phase), np.sin(k * phase)])
-        with_harmonics = _explained(basis, y, total) if basis.shape[1] > 4 else fundamental
-        best = max(best, fundamental + HARMONIC_WEIGHT * (with_harmonics - fundamental))
+        fundamental = harmonic_share(y, f, 1)
+        # Harmonics the exposure averages away cannot show: fitting them would fit noise.
+        hidden = tuple(
+            k
+            for k in range(2, HARMONICS + 1)
+            if exposure_us and abs(np.sinc(k * frequency_hz * exposure_us * 1e-6)) < MIN_HARMONIC_GAIN
+        )
+        with_harmonics = harmonic_share(y, f, HARMONICS, hidden)
+        best = max(best, fundamental + HARMONIC_WEIGHT * max(0.0, with_harmonics - fundamental))
     return best
-
-
-def _explained(basis: np.ndarray, y: np.ndarray, total: float) -> float:
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    residual = y - basis @ coef
-    return max(0.0, 1.0 - float(residual @ residual) / total)
 
 
 def name_by_profile(det: Detection, nodes: list[NodeLight], camera: Camera) -> list[float]:

@@ -1,7 +1,8 @@
 """Detector registry: a name → a factory of objects with ``detect(image) -> list[Detection]``
 (``image`` a decoded frame or a :class:`~detection.detectors.base.LazyGray` of one).
 
-``blob`` (the default) is ours (handing photographs of 8 MP and more to ``photo``);
+``blob`` (the default) is ours (it hands photographs of 8 MP and more to
+:class:`~detection.detectors.photo.PhotoDetector`, which is no choice of its own);
 ``cht`` is the thesis's pipeline, kept as the reference to measure against.
 A detector whose class sets ``reads_readout_axis`` takes the camera's readout axis
 (``detect(image, readout_axis)``); others are run on the transposed frame when the
@@ -18,7 +19,6 @@ import numpy as np
 from detection.detectors.base import Detection, LazyGray, detect_across_columns
 from detection.detectors.blob import BlobDetector
 from detection.detectors.cht import CHTDetector
-from detection.detectors.photo import PhotoDetector
 
 DEFAULT_DETECTOR = "blob"
 
@@ -62,6 +62,5 @@ def get_detector(name: str | None = None) -> Detector:
 
 register("blob", BlobDetector)
 register("cht", CHTDetector)
-register("photo", PhotoDetector)
 
 __all__ = ["DEFAULT_DETECTOR", "Detection", "Detector", "available", "detect_along", "get_detector", "register"]

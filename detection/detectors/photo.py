@@ -174,7 +174,9 @@ class PhotoDetector:
         if self.require_stripes and depth < MIN_STRIPE_DEPTH:
             return None  # steady light: a fixture, a window, a reflection
         score = max(0.01, min(1.0, depth / (2 * MIN_STRIPE_DEPTH)))
-        return make_detection(cx, cy, radius, score, w, h, method="photo", points=0, stripe_depth=depth, cut=cut, reach=reach)
+        return make_detection(
+            cx, cy, radius, score, w, h, method="photo", points=0, stripe_depth=depth, cut=cut, reach=reach
+        )
 
 
 def _merge_bars(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:

@@ -1,0 +1,1 @@
+"""Developer tools of the detection app (run as scripts, not imported by the app)."""
