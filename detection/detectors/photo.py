@@ -20,9 +20,9 @@ brightness, and the frame is 33 MP, so only one cheap pass may touch all of it.
    glow). A blob the frame's border cuts gets its centre from a circle fitted to
    its outline away from the border.
 5. **Stripes** — at full resolution, inside the blob only, the mean level of each
-   line across the readout axis is a profile; a node blinking shows stripes (a
-   strong periodic swing over the profile's smooth envelope), a steady fixture or
-   a reflection of steady light does not and is dropped. The frequency is read
+   line across the readout axis is a profile; a node blinking shows stripes (the
+   profile turns up and down by a fair share of its range, twice a period), a
+   steady fixture or a reflection of steady light rises and falls once and is dropped. The frequency is read
    later, by :mod:`detection.fingerprint`.
 """
 
@@ -52,13 +52,16 @@ MIN_RADIUS_PX = 6.0  # smaller blobs are noise or a glint (frame pixels)
 # their joint width, their extents across it overlapping by this share of the narrower.
 BAR_GAP = 0.6
 BAR_OVERLAP = 0.5
+BAR_STACK = 1.25  # ... and their union at most this many times as tall as wide
 # Two maxima of a blob's distance transform are two disks when the outline between
-# them narrows to this share of the smaller's radius (one disk's is flat on top).
-WAIST = 0.75
-# A node's profile swings by at least this share of its smooth envelope: the stripes.
+# them narrows below this share of the smaller's depth (one disk's has one maximum).
+WAIST = 0.85
+SPLIT_LEVEL = 0.5  # share of a blob's peak over the ceiling it is cut at to part touching disks
+# A node's stripes turn its profile (rising to falling or back) by this share of its
+# range at least MIN_TURNS times: a period and a half; a steady light's rises and falls once.
 MIN_STRIPE_DEPTH = 0.12
+MIN_TURNS = 3
 PROFILE_WIDTH = 0.5  # share of the blob's width across the readout axis the profile averages
-ENVELOPE_PERIODS = 4  # the envelope is smoothed over this share of the profile (1/n)
 
 
 @dataclass(frozen=True)
@@ -131,27 +134,31 @@ class PhotoDetector:
         close = max(3, 2 * (CLOSE_PX // (2 * scale)) + 1)
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((close, 1), np.uint8))
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        boxes = [tuple(int(v) for v in stats[i, :4]) for i in range(1, n) if stats[i, 4] >= 2]
-        blobs = []
-        for x, y, bw, bh in _merge_bars(boxes):
-            sub = labels[y : y + bh, x : x + bw] > 0
-            blobs.extend(_part_touching(_Blob(sub, x, y)))
+        parts = []
+        for i in range(1, n):
+            x, y, bw, bh, area = (int(v) for v in stats[i])
+            if area >= 2:
+                blob = _Blob(labels[y : y + bh, x : x + bw] == i, x, y)
+                parts.extend(_part_touching(blob, small[y : y + bh, x : x + bw], background, close))
+        blobs = _merge_bars(parts)
         sh, sw = small.shape
         found = []
         for blob in blobs:
-            det = self._measure(gray, small, blob, background, scale, axis, sw, sh, w, h)
+            det = self._measure(gray, small, blob, background, scale, close, axis, sw, sh, w, h)
             if det is not None:
                 found.append(det)
         return found
 
-    def _measure(self, gray, small, blob, background, scale, axis, sw, sh, w, h) -> Detection | None:
+    def _measure(self, gray, small, blob, background, scale, close, axis, sw, sh, w, h) -> Detection | None:
         bh, bw = blob.mask.shape
         values = small[blob.y0 : blob.y0 + bh, blob.x0 : blob.x0 + bw].astype(np.float32) - background
         values[~blob.mask] = 0.0
         peak = float(values.max())
         if peak < MIN_PEAK_DN:
             return None
-        half = values >= DISK_LEVEL * peak
+        # Closed along the readout axis: the shrunk copy may still show a slow light's stripes.
+        half = (values >= DISK_LEVEL * peak).astype(np.uint8)
+        half = cv2.morphologyEx(half, cv2.MORPH_CLOSE, np.ones((close, 1), np.uint8)) > 0
         area = float(half.sum()) * scale * scale
         radius = math.sqrt(area / math.pi)
         reach = 0.5 * bh * scale  # the blob's half extent along the readout axis, frame pixels
@@ -170,49 +177,66 @@ class PhotoDetector:
         # Back to frame coordinates (a shrunk pixel's centre is a block's centre).
         u, v = (tx + 0.5) * scale - 0.5, (ty + 0.5) * scale - 0.5
         cx, cy = (v, u) if axis == "x" else (u, v)
-        depth = stripe_depth(gray, cx, cy, radius, axis)
-        if self.require_stripes and depth < MIN_STRIPE_DEPTH:
+        swings = stripe_swings(gray, cx, cy, max(radius, reach), axis)
+        if self.require_stripes and swings < MIN_TURNS:
             return None  # steady light: a fixture, a window, a reflection
-        score = max(0.01, min(1.0, depth / (2 * MIN_STRIPE_DEPTH)))
+        score = max(0.01, min(1.0, swings / (2 * MIN_TURNS)))
         return make_detection(
-            cx, cy, radius, score, w, h, method="photo", points=0, stripe_depth=depth, cut=cut, reach=reach
+            cx, cy, radius, score, w, h, method="photo", points=0, stripe_turns=swings, cut=cut, reach=reach
         )
 
 
-def _merge_bars(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
-    """Boxes of the stacked bars of one node united (readout axis down the rows)."""
-    boxes = sorted(boxes, key=lambda b: b[1])
+def _merge_bars(blobs: list[_Blob]) -> list[_Blob]:
+    """The stacked bars of one node united (readout axis down the rows): blobs whose
+    extents across the readout axis overlap, close along it, whose union is no taller
+    than a disk is (two whole disks stacked are twice as tall as wide)."""
+    boxes = [(b.x0, b.y0, b.mask.shape[1], b.mask.shape[0]) for b in blobs]
+    members = [[b] for b in blobs]
     merged = True
     while merged:
         merged = False
         for i in range(len(boxes)):
             for j in range(i + 1, len(boxes)):
                 a, b = boxes[i], boxes[j]
-                left, right = max(a[0], b[0]), min(a[0] + a[2], b[0] + b[2])
-                overlap = right - left
+                overlap = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
                 x0, y0 = min(a[0], b[0]), min(a[1], b[1])
                 x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
                 gap = max(a[1], b[1]) - min(a[1] + a[3], b[1] + b[3])
                 if (
                     overlap >= BAR_OVERLAP * min(a[2], b[2])
                     and gap <= BAR_GAP * (x1 - x0)
-                    and (y1 - y0) <= 1.25 * (x1 - x0) + 2
+                    and (y1 - y0) <= BAR_STACK * (x1 - x0) + 2
                 ):
                     boxes[i] = (x0, y0, x1 - x0, y1 - y0)
+                    members[i] += members.pop(j)
                     del boxes[j]
                     merged = True
                     break
             if merged:
                 break
-    return boxes
+    out = []
+    for (x0, y0, bw, bh), group in zip(boxes, members, strict=True):
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        mask = np.zeros((bh, bw), bool)
+        for b in group:
+            mask[b.y0 - y0 : b.y0 - y0 + b.mask.shape[0], b.x0 - x0 : b.x0 - x0 + b.mask.shape[1]] |= b.mask
+        out.append(_Blob(mask, x0, y0))
+    return out
 
 
-def _part_touching(blob: _Blob) -> list[_Blob]:
-    """The blob, or its disks when it is two or more joined by their glows."""
-    mask = blob.mask.astype(np.uint8)
-    if mask.shape[0] < 6 or mask.shape[1] < 6:
+def _part_touching(blob: _Blob, levels: np.ndarray, background: float, close: int) -> list[_Blob]:
+    """The blob, or its disks when it is two or more joined by their glows: cut at
+    SPLIT_LEVEL of its peak (where glows no longer join), closed along the readout axis,
+    two maxima of its distance transform with a waist between them are two disks, and
+    each pixel of the blob goes to the disk it lies deepest in."""
+    if blob.mask.shape[0] < 6 or blob.mask.shape[1] < 6:
         return [blob]
-    padded = cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    values = np.where(blob.mask, levels.astype(np.float32) - background, 0.0)
+    high = (values >= SPLIT_LEVEL * float(values.max())).astype(np.uint8)
+    mask = cv2.morphologyEx(high, cv2.MORPH_CLOSE, np.ones((close, 1), np.uint8)) & blob.mask
+    padded = cv2.copyMakeBorder(mask.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, 5)[1:-1, 1:-1]
     top = float(dist.max())
     if top < 3.0:
@@ -293,19 +317,31 @@ def line_profile(gray: LazyGray | np.ndarray, cx: float, cy: float, radius: floa
     return window.mean(axis=0 if axis == "x" else 1, dtype=np.float64)
 
 
-def stripe_depth(gray: LazyGray | np.ndarray, cx: float, cy: float, radius: float, axis: str) -> float:
-    """How far the profile along the readout axis swings round its smooth envelope
-    (RMS of the swing over the envelope's mean level): a blinking node's stripes
-    give tenths, a steady light's texture and noise hundredths."""
+def stripe_swings(gray: LazyGray | np.ndarray, cx: float, cy: float, radius: float, axis: str) -> int:
+    """How many times the profile along the readout axis turns (from rising to falling
+    or back) by more than MIN_STRIPE_DEPTH of its range: a blinking node's stripes turn
+    it twice a period, a steady light's smooth rise and fall once."""
     prof = line_profile(gray, cx, cy, radius, axis)
-    n = prof.size
-    if n < 8:
-        return 0.0
-    k = max(3, (n // ENVELOPE_PERIODS) | 1)
-    envelope = cv2.blur(prof.reshape(-1, 1), (1, k), borderType=cv2.BORDER_REFLECT).ravel()
-    level = float(envelope.mean() - min(prof.min(), envelope.min()))
-    if level <= 1.0:
-        return 0.0
-    # The swing over at most a few rows' periods: the envelope removes the glow's fall-off.
-    swing = prof - envelope
-    return float(math.sqrt(2.0) * swing.std() / max(level, float(envelope.mean())))
+    if prof.size < 4:
+        return 0
+    return int(turns(prof, MIN_STRIPE_DEPTH * float(prof.max() - prof.min())))
+
+
+def turns(prof: np.ndarray, hysteresis: float) -> int:
+    """Reversals of ``prof`` by more than ``hysteresis`` (a running extreme's hysteresis)."""
+    if hysteresis <= 0:
+        return 0
+    count, rising = 0, None
+    top = bottom = float(prof[0])
+    for v in prof.tolist():
+        if rising is not False and v > top:
+            top = v
+        if rising is not True and v < bottom:
+            bottom = v
+        if rising is not False and v < top - hysteresis:
+            count += rising is True
+            rising, bottom = False, v
+        elif rising is not True and v > bottom + hysteresis:
+            count += rising is False
+            rising, top = True, v
+    return count
