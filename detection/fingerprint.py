@@ -363,7 +363,8 @@ CROP_PAD_PX = 16  # beyond the disk, a transposed crop keeps the halo the readin
 # The periodogram's peak over a few periods is a few per cent wide: the period is then
 # the one whose fundamental and harmonics explain most of the swing, on this grid of
 # relative offsets from the peak.
-PHOTO_REFINE = 1.0 + np.linspace(-0.05, 0.05, 41)
+PHOTO_REFINE = 1.0 + np.linspace(-0.05, 0.05, 11)  # 1 % steps, then
+PHOTO_REFINE_FINE = 1.0 + np.linspace(-0.01, 0.01, 9)  # 0.25 % steps round the best
 PHOTO_HARMONICS = 3
 
 
@@ -429,8 +430,8 @@ def read_photo_stripes(gray, det: Detection, camera: Camera) -> StripeReading:
         a, b, c = np.log(power[i - 1 : i + 2] + 1e-12)
         shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
     f = (i + shift) / size  # cycles a row
-    shares = [harmonic_share(y, f * k, PHOTO_HARMONICS) for k in PHOTO_REFINE]
-    f *= float(PHOTO_REFINE[int(np.argmax(shares))])
+    for grid in (PHOTO_REFINE, PHOTO_REFINE_FINE):
+        f *= float(grid[int(np.argmax(harmonic_shares(y, f * grid, PHOTO_HARMONICS)))])
     periods = f * n
     total = float(power[1:].sum())
     r2 = float(power[max(0, i - PHOTO_ZERO_PAD) : i + PHOTO_ZERO_PAD + 1].sum() / total) if total > 0 else 0.0
@@ -444,25 +445,46 @@ def harmonic_share(y: np.ndarray, f: float, harmonics: int = 1, skip: tuple[int,
     """Share (0–1) of the variance of ``y`` (a value a row) that a linear trend plus
     sines at ``f`` cycles a row and its harmonics up to ``harmonics`` (those below
     the rows' Nyquist limit, and not in ``skip``) explain, by least squares."""
+    return float(harmonic_shares(y, np.array([f]), harmonics, skip)[0])
+
+
+def harmonic_shares(
+    y: np.ndarray, fs: np.ndarray, harmonics: int = 1, skip: tuple[int, ...] = (), keep: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`harmonic_share` at each of the frequencies ``fs`` (cycles a row), in one
+    batched solve of the normal equations. A frequency at or past the Nyquist limit
+    explains nothing; a harmonic past it (for the batch's highest frequency) or in
+    ``skip`` is left out of the whole batch, and ``keep`` (frequencies × harmonics,
+    bool) leaves harmonics out of single fits."""
+    y = np.asarray(y, dtype=float)
+    fs = np.asarray(fs, dtype=float)
     n = y.size
-    if n < 4 or not 0.0 < f < 0.5:
-        return 0.0
+    out = np.zeros(fs.size)
+    ok = (fs > 0.0) & (fs < 0.5)
+    if n < 4 or not ok.any():
+        return out
     y = y - y.mean()
     total = float(y @ y)
     if total <= 0.0:
-        return 0.0
+        return out
+    f = fs[ok]
     rows = np.arange(n, dtype=float)
-    columns = [np.ones(n), rows - rows.mean()]
-    phase = 2.0 * np.pi * f * rows
-    for k in range(1, harmonics + 1):
-        if k * f >= 0.5:
-            break
-        if k not in skip:
-            columns += [np.cos(k * phase), np.sin(k * phase)]
-    basis = np.column_stack(columns)
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    residual = y - basis @ coef
-    return max(0.0, 1.0 - float(residual @ residual) / total)
+    ks = [k for k in range(1, harmonics + 1) if k not in skip and k * f.max() < 0.5]
+    phase = 2.0 * np.pi * f[:, None, None] * rows[None, :, None] * np.array(ks, float)[None, None, :]
+    waves = [np.cos(phase), np.sin(phase)]
+    if keep is not None:
+        use = np.asarray(keep, bool)[ok][:, [k - 1 for k in ks]][:, None, :]
+        waves = [w * use for w in waves]
+    trend = np.broadcast_to(np.stack([np.ones(n), rows - rows.mean()], axis=1), (f.size, n, 2))
+    basis = np.concatenate([trend, *waves], axis=2)  # (F, n, p)
+    gram = np.matmul(basis.transpose(0, 2, 1), basis)
+    proj = np.matmul(basis.transpose(0, 2, 1), y)
+    # A left-out harmonic's columns are zero: a whisker of ridge keeps the solve regular.
+    gram += 1e-9 * np.trace(gram, axis1=1, axis2=2)[:, None, None] * np.eye(gram.shape[1])
+    coef = np.linalg.solve(gram, proj[..., None])[..., 0]
+    explained = np.einsum("fp,fp->f", coef, proj)  # yᵀXβ: what the fit takes from yᵀy
+    out[ok] = np.clip(explained / total, 0.0, 1.0)
+    return out
 
 
 def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

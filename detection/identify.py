@@ -26,7 +26,7 @@ from scipy.optimize import linear_sum_assignment
 
 from detection.camera import Camera
 from detection.detectors.base import Detection
-from detection.fingerprint import harmonic_share
+from detection.fingerprint import harmonic_shares
 from detection.lights import Fingerprint, NodeLight
 
 FORBIDDEN = 1e6
@@ -98,31 +98,35 @@ def explained_by(
 
     Harmonics count less than the fundamental: a light at half the frequency has the
     true light's fundamental among its harmonics, and would explain its stripes as well."""
+    return float(explained_by_lights(profile, [frequency_hz], row_time_us, exposure_us)[0])
+
+
+def explained_by_lights(
+    profile: np.ndarray, frequencies_hz, row_time_us: float, exposure_us: float | None = None
+) -> np.ndarray:
+    """:func:`explained_by` for each of the lights' frequencies, in two batched fits."""
     y = np.asarray(profile, dtype=float)
-    if y.size < 8 or frequency_hz <= 0 or row_time_us <= 0:
-        return 0.0
-    best = 0.0
-    for slack in FREQUENCY_SLACK:
-        f = frequency_hz * (1.0 + slack) * row_time_us * 1e-6  # cycles a row
-        if f >= 0.5:
-            continue  # past the rows' Nyquist limit: the rows cannot show it
-        fundamental = harmonic_share(y, f, 1)
+    hz = np.asarray(frequencies_hz, dtype=float)
+    if y.size < 8 or row_time_us <= 0 or hz.size == 0:
+        return np.zeros(hz.size)
+    grid = (hz[:, None] * (1.0 + FREQUENCY_SLACK)[None, :]).ravel()  # lights × offsets, Hz
+    fs = grid * row_time_us * 1e-6  # cycles a row
+    keep = np.ones((grid.size, HARMONICS), bool)
+    if exposure_us:
         # Harmonics the exposure averages away cannot show: fitting them would fit noise.
-        hidden = tuple(
-            k
-            for k in range(2, HARMONICS + 1)
-            if exposure_us and abs(np.sinc(k * frequency_hz * exposure_us * 1e-6)) < MIN_HARMONIC_GAIN
-        )
-        with_harmonics = harmonic_share(y, f, HARMONICS, hidden)
-        best = max(best, fundamental + HARMONIC_WEIGHT * max(0.0, with_harmonics - fundamental))
-    return best
+        for k in range(2, HARMONICS + 1):
+            keep[:, k - 1] = np.abs(np.sinc(k * grid * exposure_us * 1e-6)) >= MIN_HARMONIC_GAIN
+    fundamental = harmonic_shares(y, fs, 1)
+    with_harmonics = harmonic_shares(y, fs, HARMONICS, keep=keep)
+    score = fundamental + HARMONIC_WEIGHT * np.maximum(0.0, with_harmonics - fundamental)
+    return score.reshape(hz.size, FREQUENCY_SLACK.size).max(axis=1)
 
 
 def name_by_profile(det: Detection, nodes: list[NodeLight], camera: Camera) -> list[float]:
     """Each node's share of the detection's profile explained; records the verdict in
     ``det.extra["identity"]`` (best, runner-up, margin, or why unknown)."""
     profile = det.extra["stripe_profile"]
-    shares = [explained_by(profile, n.frequency_hz, camera.row_time_us, camera.exposure_us) for n in nodes]
+    shares = explained_by_lights(profile, [n.frequency_hz for n in nodes], camera.row_time_us, camera.exposure_us)
     order = np.argsort(shares)[::-1]
     best = int(order[0])
     second = float(shares[order[1]]) if len(nodes) > 1 else 0.0
