@@ -30,6 +30,16 @@ such nodes pin it down only so far: 40 of 40 is 0.91-1.0). The ``phone`` preset
 renders full-resolution 33 MP photographs (7008×4672, 20 µs rows, LEDs at 2–4 kHz);
 only ours runs on it (the Hough transform over radii up to 1 400 px would take
 minutes a frame).
+
+With ``VLP_REAL_FRAMES`` naming a folder of the real phone photographs
+(``detection/tools/fetch_real_frames.py``: Luxapose's Lumia 1020 samples of its five-LED
+rig, 33 MP, 21.035 µs rows), a ``real_frames`` section scores them against their
+hand-written truth (``detection/tests/real_frames.json``): LEDs found of 17, false
+detections, frequencies within 2 %, named right by the known lights, ms a frame
+(pipeline and detector alone, fastest of the repeats and first run), the pose of the
+frame taken at a known spot. These four frames are the only real ones there are, and
+every one was looked at while the photograph detector was built: the figures are of a
+development set, not a held-out one. ``--presets ''`` runs them alone.
 """
 
 from __future__ import annotations
@@ -37,6 +47,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import os
 import statistics
 import sys
@@ -49,11 +60,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
+from detection.detectors.base import LazyGray  # noqa: E402
 from detection.evaluation import evaluate, frame_inputs  # noqa: E402
-from detection.imageio import decode_image  # noqa: E402
+from detection.imageio import decode_image, load_image  # noqa: E402
 from detection.pipeline import detector_named, process_frame  # noqa: E402
 from detection.progress import ProgressBar  # noqa: E402
 from detection.render.dataset import frame_record, frame_specs, render_spec  # noqa: E402
+from detection.tests.real_frames import camera_of, frames_dir, rig_nodes, score, truth  # noqa: E402
 
 THESIS = {"recall": 0.982, "precision": 0.966, "f1": 0.974, "ms_per_frame": 18.4}
 TUNED_SEEDS = set(range(1, 14))
@@ -66,6 +79,11 @@ TARGET_WRONG_SHARE = 0.005
 TARGET_FREQ_WITHIN_1PCT = 0.98
 TARGET_MS = {"640x480": 0.5, "1280x720": 1.5, "7008x4672": 100.0}
 TARGET_SPEEDUP = 3.0
+# The real frames (issue "Detection in the real world"): every LED, nothing else, and
+# frequencies within 2 % at least as often as Luxapose's own pipeline (14 of 17), in
+# at most 50 ms a 33 MP frame.
+REAL_LUXAPOSE = {"leds_found": 17, "false_detections": 0, "frequency_within_2pct": 14, "s_per_frame": "0.2-0.9"}
+REAL_TARGET_MS = 50.0
 # Frames a preset. A hard frame resolves the stripes of about one node in nine, and
 # the shares of those nodes are targets near 98 %: 400 frames gave some 45 such
 # nodes, where one miss costs two points and a set read right 99 times in 100
@@ -174,6 +192,84 @@ def verdicts(results: dict) -> dict:
     return out
 
 
+def real_frames_section(folder: Path, repeats: int) -> dict:
+    """The real photographs against their truth (see the module's docstring)."""
+    frames, totals = [], {"leds": 0, "found": 0, "false": 0, "within_2pct": 0, "named_right": 0, "named_wrong": 0}
+    totals["named_right_after_pose"] = 0
+    pose_report = None
+    ours = detector_named("blob")
+    for frame in truth()["frames"]:
+        image = load_image(folder / frame["name"], gray=True)
+        camera, nodes = camera_of(frame), rig_nodes()
+        runs = [process_frame(image, camera, nodes, ours) for _ in range(max(1, repeats))]
+        result = runs[-1]
+        detect_ms = []
+        for _ in range(max(1, repeats)):
+            start = time.perf_counter()
+            ours.detect(LazyGray(image), frame["readout_axis"])
+            detect_ms.append((time.perf_counter() - start) * 1000.0)
+        s = score(frame, result.detections)
+        after_pose = sum(1 for d in result.detections if d.node and any(
+            d.node == f"led-{led['frequency_hz']}" and math.hypot(d.cx - led["center"][0], d.cy - led["center"][1])
+            <= led["radius"] for led in frame["leds"]))  # fmt: skip
+        entry = {
+            "frame": frame["name"],
+            "readout_axis": frame["readout_axis"],
+            "leds": s.leds,
+            "found": s.found,
+            "false_detections": s.false,
+            "frequency_within_2pct": s.within,
+            "frequency_error_pct": s.errors_pct,
+            "named_right": s.named,
+            "named_wrong": s.named_wrong,
+            "named_right_after_pose": after_pose,
+            "ms_pipeline_first_run": round(runs[0].elapsed_ms, 1),
+            "ms_pipeline_fastest": round(min(r.elapsed_ms for r in runs), 1),
+            "ms_detector_fastest": round(min(detect_ms), 1),
+        }
+        if "phone_position_m" in frame and result.pose is not None:
+            x, y = frame["phone_position_m"]
+            pose = result.pose
+            pose_report = {
+                "frame": frame["name"],
+                "truth_m": [x, y],
+                "estimate_m": [round(pose.pose.x, 4), round(pose.pose.y, 4)],
+                "error_m": round(math.hypot(pose.pose.x - x, pose.pose.y - y), 4),
+                "yaw_rad": round(pose.pose.yaw, 4),
+                "residual_px": round(pose.residual_px, 2),
+                "inliers": pose.inliers,
+                "outliers": pose.outliers,
+            }
+        frames.append(entry)
+        for key, value in (("leds", s.leds), ("found", s.found), ("false", s.false), ("within_2pct", s.within)):
+            totals[key] += value
+        totals["named_right"] += s.named
+        totals["named_wrong"] += s.named_wrong
+        totals["named_right_after_pose"] += after_pose
+    fastest = [f["ms_pipeline_fastest"] for f in frames]
+    detector = [f["ms_detector_fastest"] for f in frames]
+    totals["ms_pipeline_median"] = round(statistics.median(fastest), 1)
+    totals["ms_pipeline_max"] = max(fastest)
+    totals["ms_detector_median"] = round(statistics.median(detector), 1)
+    return {
+        "note": "development set: all four frames were looked at while the detector was built (not held out)",
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "luxapose": REAL_LUXAPOSE,
+        "frames": frames,
+        "totals": totals,
+        "pose": pose_report,
+        "targets": {
+            "every LED found": totals["found"] == totals["leds"],
+            "no false detection": totals["false"] == 0,
+            "frequency within 2 % >= Luxapose's 14 of 17": totals["within_2pct"]
+            >= REAL_LUXAPOSE["frequency_within_2pct"],
+            "every LED named right": totals["named_right"] == totals["leds"] and totals["named_wrong"] == 0,
+            f"pipeline <= {REAL_TARGET_MS:g} ms a frame (slowest, fastest of repeats)": totals["ms_pipeline_max"]
+            <= REAL_TARGET_MS,
+        },
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help=f"60 frames a preset instead of {FRAMES}")
@@ -207,8 +303,10 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
         "speed_ratio_cht_over_blob": speed_ratios(results),
         "targets": verdicts(results),
-        "bench_seconds": round(time.monotonic() - started, 1),
     }
+    folder, why = frames_dir()
+    report["real_frames"] = real_frames_section(folder, args.repeats) if folder else {"skipped": why}
+    report["bench_seconds"] = round(time.monotonic() - started, 1)
     print(json.dumps(report, indent=1))
     return 0
 

@@ -80,9 +80,9 @@ def score(frame: dict, detections: list[Detection]) -> FrameScore:
         free.remove(d)
         out.found += 1
         if d.fingerprint is not None:
-            err = d.fingerprint.frequency_hz / led["frequency_hz"] - 1.0
+            err = float(d.fingerprint.frequency_hz) / led["frequency_hz"] - 1.0
             out.errors_pct.append(round(100 * err, 2))
-            out.within += abs(err) <= FREQUENCY_WITHIN
+            out.within += int(abs(err) <= FREQUENCY_WITHIN)
         else:
             out.errors_pct.append(None)
         name = d.node or d.extra.get("rejected_node")
