@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -45,3 +46,11 @@ def test_it_defaults_the_principal_point_to_the_frame_centre():
 def test_wrapped_angles_stay_in_one_turn():
     assert math.isclose(wrap_angle(3 * math.pi), -math.pi)
     assert math.isclose(wrap_angle(-0.5), -0.5)
+
+
+def test_the_readout_axis_defaults_to_the_rows_and_is_checked():
+    assert Camera().readout_axis == "y"
+    assert Camera(readout_axis=None).readout_axis == "y"  # a camera stored before the field
+    assert Camera(readout_axis="x").to_dict()["readout_axis"] == "x"
+    with pytest.raises(ValueError, match="readout_axis"):
+        Camera(readout_axis="columns")

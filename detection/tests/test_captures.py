@@ -117,6 +117,31 @@ def test_an_uploaded_frame_is_detected_with_the_camera_figures_given(
     assert capture.state == "done" and len(capture.result["detections"]) == 3 and capture.result["pose"]
 
 
+def test_the_readout_axis_of_an_upload_is_kept_and_a_bad_one_refused_beside_its_field(
+    client_for, users, scene_testbed, eager_celery, media, django_capture_on_commit_callbacks
+):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    robot = VirtualRobot(scene_testbed, seed=5)
+    data, _, camera = robot.frame(fmt="png")
+    body = {"frame": SimpleUploadedFile("frame.png", data, content_type="image/png"), "readout_axis": "diagonal"}
+    response = client_for(users["operator"]).post("/api/v1/testbeds/lab-a/captures/", body, format="multipart")
+    assert response.status_code == 400 and "readout_axis" in response.json()
+    assert not Capture.objects.exists()
+    body = {
+        "frame": SimpleUploadedFile("frame.png", data, content_type="image/png"),
+        "focal_px": camera.focal_px,
+        "row_time_us": camera.row_time_us,
+        "height_m": camera.height_m,
+        "readout_axis": "y",
+    }
+    with django_capture_on_commit_callbacks(execute=True):
+        response = client_for(users["operator"]).post("/api/v1/testbeds/lab-a/captures/", body, format="multipart")
+    assert response.status_code == 202, response.content
+    capture = Capture.objects.get()
+    assert capture.camera["readout_axis"] == "y" and capture.state == "done" and capture.result["pose"]
+
+
 def test_a_file_that_is_no_image_is_refused_with_a_field_error(client_for, users, testbed, media):
     from django.core.files.uploadedfile import SimpleUploadedFile
 

@@ -75,3 +75,52 @@ def test_the_assignment_is_scipys_cheapest_whether_or_not_pairs_compete(seed):
         if cost[r, j] < FORBIDDEN:
             want[r] = nodes[j].name
     assert [d.node for d in dets] == want
+
+
+def _striped(hz: float, n: int = 200, row_us: float = 21.035, duty: float = 0.5, seed: int = 0) -> np.ndarray:
+    rows = np.arange(n)
+    wave = ((rows * row_us * 1e-6 * hz) % 1.0 < duty).astype(float)
+    return wave - 0.5 + 0.05 * np.random.default_rng(seed).normal(size=n)
+
+
+def test_a_profile_is_best_explained_by_its_own_light_not_by_the_one_at_half_its_frequency():
+    from detection.identify import explained_by
+
+    profile = _striped(4000.0)
+    own, half = explained_by(profile, 4000.0, 21.035), explained_by(profile, 2000.0, 21.035)
+    assert own > 0.6 and own - half > 0.3  # the 2 kHz light has 4 kHz as a harmonic, which counts less
+    assert explained_by(profile, 3000.0, 21.035) < 0.2
+
+
+def test_a_detection_is_named_by_the_lights_that_explain_its_stripes():
+    from detection.camera import Camera
+    from detection.identify import identify
+
+    lights = [NodeLight(f"n{f}", 0, 0, "pwm", float(f), 0.5) for f in (2000, 2500, 3000, 3500, 4000)]
+    dets = [det(None), det(None)]
+    dets[0].extra["stripe_profile"], dets[1].extra["stripe_profile"] = _striped(2500.0), _striped(3500.0, seed=1)
+    identify(dets, lights, camera=Camera(row_time_us=21.035))
+    assert [d.node for d in dets] == ["n2500", "n3500"]
+    assert dets[0].extra["identity"]["best"] == "n2500" and dets[0].extra["identity"]["margin"] > 0.3
+
+
+def test_two_lights_that_explain_a_profile_equally_well_leave_it_unknown_with_the_margin():
+    from detection.camera import Camera
+    from detection.identify import MIN_MARGIN, identify
+
+    lights = [NodeLight("a", 0, 0, "pwm", 3000.0, 0.5), NodeLight("b", 1, 0, "pwm", 3030.0, 0.5)]
+    d = det(None)
+    d.extra["stripe_profile"] = _striped(3015.0, n=80)
+    identify([d], lights, camera=Camera(row_time_us=21.035))
+    assert d.node is None
+    verdict = d.extra["identity"]
+    assert verdict["margin"] < MIN_MARGIN and "explain it equally well" in verdict["unknown"]
+
+
+def test_without_a_row_time_a_profile_names_nothing():
+    from detection.identify import identify
+
+    d = det(Fingerprint("pwm", 2000.0, 0.5))
+    d.extra["stripe_profile"] = _striped(2000.0)
+    identify([d], [NodeLight("n", 0, 0, "pwm", 2000.0, 0.5)])  # no camera: the fingerprint names it
+    assert d.node == "n" and "identity" not in d.extra

@@ -74,3 +74,14 @@ def test_files_are_read(tmp_path):
     (tmp_path / "c.json").write_text(json.dumps({"focal_px": 500, "height_m": 2}))
     assert load_nodes(tmp_path / "n.json")[0].name == "A"
     assert load_camera(tmp_path / "c.json").height_m == 2.0
+
+
+def test_the_readout_axis_is_read_and_defaults_to_the_rows():
+    assert parse_camera({"focal_px": 500, "height_m": 2}).readout_axis == "y"
+    assert parse_camera({"focal_px": 500, "height_m": 2, "readout_axis": "x"}).readout_axis == "x"
+
+
+@pytest.mark.parametrize("axis", ["z", "X", 1, None])
+def test_a_bad_readout_axis_is_refused_with_the_field_named(axis):
+    with pytest.raises(InputError, match="'readout_axis' must be one of 'y', 'x'"):
+        parse_camera({"focal_px": 500, "height_m": 2, "readout_axis": axis}, "cam.json")

@@ -88,3 +88,21 @@ def test_an_answer_that_breaks_the_protocol_is_a_clear_error(robot, monkeypatch)
         robot.fetch_frame()
     with pytest.raises(RobotError, match="not JSON"):
         robot.get_settings()
+
+
+def test_the_frame_says_along_which_axis_its_sensor_rows_run(robot, monkeypatch):
+    real = RobotClient._request
+
+    def with_axis(value):
+        def request(self, *args, **kwargs):
+            body, headers = real(self, *args, **kwargs)
+            return body, {**headers, "X-Readout-Axis": value}
+
+        return request
+
+    assert robot.fetch_frame().camera().readout_axis == "y"  # no header: rows
+    monkeypatch.setattr(RobotClient, "_request", with_axis("x"))
+    assert robot.fetch_frame().camera().readout_axis == "x"
+    monkeypatch.setattr(RobotClient, "_request", with_axis("diagonal"))
+    with pytest.raises(RobotError, match="X-Readout-Axis must be y or x"):
+        robot.fetch_frame()
