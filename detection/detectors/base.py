@@ -28,8 +28,10 @@ class Detection:
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """One entry of the ``detections`` list of the ``detect`` JSON contract."""
-        return {
+        """One entry of the ``detections`` list of the ``detect`` JSON contract (with
+        ``identity`` where the node was named by the lights explaining its stripes:
+        the best light, its share explained, its margin, and why it stayed unknown)."""
+        out = {
             "bbox": [round(float(v), 1) for v in self.bbox],
             "center": [round(float(self.cx), 2), round(float(self.cy), 2)],
             "radius": round(float(self.radius), 2),
@@ -37,6 +39,9 @@ class Detection:
             "fingerprint": self.fingerprint.to_dict() if self.fingerprint else None,
             "node": self.node,
         }
+        if "identity" in self.extra:
+            out["identity"] = self.extra["identity"]
+        return out
 
 
 def clipped_box(cx: float, cy: float, r: float, width: int, height: int) -> tuple[float, float, float, float] | None:
