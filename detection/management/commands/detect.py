@@ -16,7 +16,12 @@ class Command(BaseCommand):
         parser.add_argument(
             "--detector", default=None, help=f"one of {', '.join(available())} (default {DEFAULT_DETECTOR})"
         )
-        parser.add_argument("--camera", default=None, help='JSON {"focal_px", "height_m", "cx", "cy", "row_time_us", "exposure_us", "readout_axis": "y" (default) or "x"}')
+        parser.add_argument(
+            "--camera",
+            default=None,
+            help='JSON {"focal_px", "height_m", "cx", "cy", "row_time_us", "exposure_us", '
+            '"readout_axis": "y" (sensor rows are image rows, the default) or "x" (image columns)}',
+        )
         parser.add_argument(
             "--nodes", default=None, help='JSON [{"name", "x", "y", "modulation", "frequency_hz", "duty_cycle"}]'
         )
