@@ -470,19 +470,32 @@ def harmonic_shares(
     f = fs[ok]
     rows = np.arange(n, dtype=float)
     ks = [k for k in range(1, harmonics + 1) if k not in skip and k * f.max() < 0.5]
-    phase = 2.0 * np.pi * f[:, None, None] * rows[None, :, None] * np.array(ks, float)[None, None, :]
-    waves = [np.cos(phase), np.sin(phase)]
+    m = len(ks)
+    # The basis laid out (frequencies, terms, rows), each term's rows contiguous.
+    basis = np.empty((f.size, 2 + 2 * m, n))
+    basis[:, 0] = 1.0
+    basis[:, 1] = rows - rows.mean()
+    # Harmonic k's cosine and sine from the fundamental's by the angle-addition rule
+    # (one pair of transcendental calls, not one a harmonic).
+    phase = (2.0 * np.pi * f)[:, None] * rows[None, :]
+    c1, s1 = np.cos(phase), np.sin(phase)
+    ck, sk = c1, s1
+    for k in range(1, max(ks) + 1):
+        if k > 1:
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        if k in ks:
+            j = ks.index(k)
+            basis[:, 2 + j], basis[:, 2 + m + j] = ck, sk
     if keep is not None:
-        use = np.asarray(keep, bool)[ok][:, [k - 1 for k in ks]][:, None, :]
-        waves = [w * use for w in waves]
-    trend = np.broadcast_to(np.stack([np.ones(n), rows - rows.mean()], axis=1), (f.size, n, 2))
-    basis = np.concatenate([trend, *waves], axis=2)  # (F, n, p)
-    gram = np.matmul(basis.transpose(0, 2, 1), basis)
-    proj = np.matmul(basis.transpose(0, 2, 1), y)
-    # A left-out harmonic's columns are zero: a whisker of ridge keeps the solve regular.
-    gram += 1e-9 * np.trace(gram, axis1=1, axis2=2)[:, None, None] * np.eye(gram.shape[1])
+        use = np.asarray(keep, bool)[ok][:, [k - 1 for k in ks]]
+        basis[:, 2 : 2 + m] *= use[:, :, None]
+        basis[:, 2 + m :] *= use[:, :, None]
+    gram = basis @ basis.transpose(0, 2, 1)
+    proj = basis @ y
+    # A left-out harmonic's terms are zero: a whisker of ridge keeps the solve regular.
+    gram += 1e-9 * n * np.eye(gram.shape[1])
     coef = np.linalg.solve(gram, proj[..., None])[..., 0]
-    explained = np.einsum("fp,fp->f", coef, proj)  # yᵀXβ: what the fit takes from yᵀy
+    explained = (coef * proj).sum(axis=1)  # yᵀXβ: what the fit takes from yᵀy
     out[ok] = np.clip(explained / total, 0.0, 1.0)
     return out
 
