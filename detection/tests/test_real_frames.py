@@ -58,9 +58,11 @@ def test_the_wrong_readout_axis_finds_no_stripes_to_read(results):
     assert score(frame, result.detections).found == 0
 
 
-def test_the_phone_under_the_rig_is_placed_within_5_cm(results):
+def test_the_phone_under_the_rig_is_placed_within_5_cm_by_all_five_leds(results):
+    # 5 cm: the phone lay on the floor 2.46 m under the rig, where a tilt of 1° moves
+    # the spot seen overhead by 4 cm (Luxapose corrects each phone by 1.5-3 cm).
     frame = next(f for f in FRAMES if "phone_position_m" in f)
     pose = results[frame["name"]][1].pose
-    assert pose is not None
+    assert pose is not None and len(pose.inliers) == 5 and not pose.outliers
     x, y = frame["phone_position_m"]
     assert ((pose.pose.x - x) ** 2 + (pose.pose.y - y) ** 2) ** 0.5 < 0.05
