@@ -6,7 +6,7 @@ HOST ?= 127.0.0.1
 PORT ?= 8000
 
 .DEFAULT_GOAL := help
-.PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench real-frames clean
+.PHONY: help venv install install-dev run migrate demo serve test test-python test-firmware lint bench clean
 
 help: ## Show this help, and the database the targets use
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk -F':.*?## ' '{printf "  \033[36m%-14s\033[0m %s\n", $$1, $$2}'
@@ -63,6 +63,7 @@ bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
 clean: ## Remove the virtual environment, the local database and build output
 	rm -rf $(VENV) var firmware/build
 
+.PHONY: real-frames
 real-frames: ## Fetch the real phone frames the real-frame tests read into $VLP_REAL_FRAMES (GIT_DIR=a local clone of lab11/vlc-localization)
 	@test -n "$$VLP_REAL_FRAMES" || { echo "set VLP_REAL_FRAMES to the folder the frames go to"; exit 2; }
 	$(PY) detection/tools/fetch_real_frames.py $(if $(GIT_DIR),--git-dir $(GIT_DIR))
