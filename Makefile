@@ -64,3 +64,8 @@ bench: install-dev ## Run the benchmarks under bench/ (JSON on stdout)
 
 clean: ## Remove the virtual environment, the local database and build output
 	rm -rf $(VENV) var firmware/build
+
+.PHONY: real-frames
+real-frames: ## Fetch the real phone frames the real-frame tests read into $VLP_REAL_FRAMES (GIT_DIR=a local clone of lab11/vlc-localization)
+	@test -n "$$VLP_REAL_FRAMES" || { echo "set VLP_REAL_FRAMES to the folder the frames go to"; exit 2; }
+	$(PY) detection/tools/fetch_real_frames.py $(if $(GIT_DIR),--git-dir $(GIT_DIR))

@@ -53,6 +53,7 @@ import numpy as np
 
 from detection.camera import Camera
 from detection.detectors.base import Detection, LazyGray
+from detection.detectors.photo import line_profile
 from detection.fingerprint_kernels import (
     WHOLE_SENSOR,
     colour_row_profile,
@@ -347,6 +348,156 @@ def read_stripes(
     confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * MIN_DEPTH)) * min(1.0, (r2 - 0.3) / 0.5)
     fp = Fingerprint(modulation, frequency, duty, round(float(max(0.0, confidence)), 3))
     return StripeReading(fp, None, periods, depth, r2, duty_range)
+
+
+# --- along either axis, and photographs ---------------------------------------------
+
+# A photograph's node (the ``photo`` detector's) is a soft glow whose stripes fade out
+# well past its disk: its profile runs this many times the blob's half extent along
+# the readout axis, and averages a band as wide across it.
+PHOTO_PROFILE_REACH = 1.5
+PHOTO_ENVELOPE_SHARE = 4  # the envelope is the profile smoothed over 1/this of its length
+PHOTO_MIN_DEPTH = 0.12  # the swing over the envelope a readable profile shows (photo.MIN_STRIPE_DEPTH)
+PHOTO_ZERO_PAD = 16  # the periodogram's grid is this many times finer than 1/n
+CROP_PAD_PX = 16  # beyond the disk, a transposed crop keeps the halo the reading looks at
+# The periodogram's peak over a few periods is a few per cent wide: the period is then
+# the one whose fundamental and harmonics explain most of the swing, on this grid of
+# relative offsets from the peak.
+PHOTO_REFINE = 1.0 + np.linspace(-0.05, 0.05, 11)  # 1 % steps, then
+PHOTO_REFINE_FINE = 1.0 + np.linspace(-0.01, 0.01, 9)  # 0.25 % steps round the best
+PHOTO_HARMONICS = 3
+
+
+def read_node(gray, det: Detection, camera: Camera | None, background: float | None = None) -> StripeReading:
+    """The fingerprint of one detection, its stripes read along the camera's readout axis.
+
+    A photograph's detection is read by :func:`read_photo_stripes`; any other along the
+    rows by :func:`read_stripes` (on a transposed crop round it when the sensor's rows
+    are the image's columns)."""
+    if camera is None or not camera.row_time_us:
+        return StripeReading(None, "no_row_time")
+    if det.extra.get("method") == "photo":
+        return read_photo_stripes(gray, det, camera)
+    if camera.readout_axis == "y":
+        return read_stripes(gray, det, camera, background)
+    h, w = gray.shape
+    pad = det.radius * 1.1 + CROP_PAD_PX
+    x0, x1 = max(0, int(det.cx - pad)), min(w, int(math.ceil(det.cx + pad)))
+    y0, y1 = max(0, int(det.cy - pad)), min(h, int(math.ceil(det.cy + pad)))
+    crop = np.ascontiguousarray(gray[y0:y1, x0:x1].T)
+    turned = Detection(det.cy - y0, det.cx - x0, det.radius, det.score, det.bbox)
+    return read_stripes(crop, turned, camera, background)
+
+
+def photo_profile(gray, det: Detection, axis: str) -> np.ndarray:
+    """A photograph's node profile along the readout axis, as a swing over its smooth
+    envelope (level / envelope − 1): the stripes multiply the glow's fall-off."""
+    reach = PHOTO_PROFILE_REACH * float(det.extra.get("reach") or det.radius)
+    prof = line_profile(gray, det.cx, det.cy, reach, axis)
+    n = prof.size
+    if n < MIN_ROWS:
+        return np.empty(0)
+    k = max(3, (n // PHOTO_ENVELOPE_SHARE) | 1)
+    pad = np.pad(prof, k // 2, mode="reflect")
+    envelope = np.convolve(pad, np.ones(k) / k, mode="valid")
+    return prof / np.maximum(envelope, 1.0) - 1.0
+
+
+def read_photo_stripes(gray, det: Detection, camera: Camera) -> StripeReading:
+    """A photograph's node: the peak of the periodogram (windowed, zero-padded FFT) of
+    its profile's swing, over periods from two rows to half the profile, refined by a
+    parabola through the peak. The swing profile is kept on the detection
+    (``extra["stripe_profile"]``) for identification by known lights
+    (:func:`detection.identify.explained_by`). The duty cycle is not read (a glow's
+    fall-off within a period biases it), so it is left unbounded."""
+    y = photo_profile(gray, det, camera.readout_axis)
+    n = y.size
+    if n < MIN_ROWS:
+        return StripeReading(None, "too_few_periods")
+    det.extra["stripe_profile"] = y
+    depth = float(math.sqrt(2.0) * y.std())
+    if depth < PHOTO_MIN_DEPTH:
+        return StripeReading(None, "washed_out", 0.0, depth)
+    size = PHOTO_ZERO_PAD * n
+    power = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(n), size)) ** 2
+    freqs = np.fft.rfftfreq(size)
+    band = (freqs >= MIN_PERIODS / n) & (freqs <= PEAK_MAX_FREQUENCY)
+    if not band.any():
+        return StripeReading(None, "too_few_periods", 0.0, depth)
+    i = int(np.argmax(np.where(band, power, 0.0)))
+    shift = 0.0
+    if 0 < i < power.size - 1:
+        a, b, c = np.log(power[i - 1 : i + 2] + 1e-12)
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+    f = (i + shift) / size  # cycles a row
+    for grid in (PHOTO_REFINE, PHOTO_REFINE_FINE):
+        f *= float(grid[int(np.argmax(harmonic_shares(y, f * grid, PHOTO_HARMONICS)))])
+    periods = f * n
+    total = float(power[1:].sum())
+    r2 = float(power[max(0, i - PHOTO_ZERO_PAD) : i + PHOTO_ZERO_PAD + 1].sum() / total) if total > 0 else 0.0
+    frequency = 1e6 * f / float(camera.row_time_us)
+    confidence = min(1.0, periods / (2 * MIN_PERIODS)) * min(1.0, depth / (3 * PHOTO_MIN_DEPTH))
+    fp = Fingerprint("pwm", frequency, 0.5, round(float(max(0.0, confidence)), 3))
+    return StripeReading(fp, None, periods, depth, r2, (0.0, 1.0))
+
+
+def harmonic_share(y: np.ndarray, f: float, harmonics: int = 1, skip: tuple[int, ...] = ()) -> float:
+    """Share (0–1) of the variance of ``y`` (a value a row) that a linear trend plus
+    sines at ``f`` cycles a row and its harmonics up to ``harmonics`` (those below
+    the rows' Nyquist limit, and not in ``skip``) explain, by least squares."""
+    return float(harmonic_shares(y, np.array([f]), harmonics, skip)[0])
+
+
+def harmonic_shares(
+    y: np.ndarray, fs: np.ndarray, harmonics: int = 1, skip: tuple[int, ...] = (), keep: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`harmonic_share` at each of the frequencies ``fs`` (cycles a row), in one
+    batched solve of the normal equations. A frequency at or past the Nyquist limit
+    explains nothing; a harmonic past it (for the batch's highest frequency) or in
+    ``skip`` is left out of the whole batch, and ``keep`` (frequencies × harmonics,
+    bool) leaves harmonics out of single fits."""
+    y = np.asarray(y, dtype=float)
+    fs = np.asarray(fs, dtype=float)
+    n = y.size
+    out = np.zeros(fs.size)
+    ok = (fs > 0.0) & (fs < 0.5)
+    if n < 4 or not ok.any():
+        return out
+    y = y - y.mean()
+    total = float(y @ y)
+    if total <= 0.0:
+        return out
+    f = fs[ok]
+    rows = np.arange(n, dtype=float)
+    ks = [k for k in range(1, harmonics + 1) if k not in skip and k * f.max() < 0.5]
+    m = len(ks)
+    # The basis laid out (frequencies, terms, rows), each term's rows contiguous.
+    basis = np.empty((f.size, 2 + 2 * m, n))
+    basis[:, 0] = 1.0
+    basis[:, 1] = rows - rows.mean()
+    # Harmonic k's cosine and sine from the fundamental's by the angle-addition rule
+    # (one pair of transcendental calls, not one a harmonic).
+    phase = (2.0 * np.pi * f)[:, None] * rows[None, :]
+    c1, s1 = np.cos(phase), np.sin(phase)
+    ck, sk = c1, s1
+    for k in range(1, max(ks) + 1):
+        if k > 1:
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        if k in ks:
+            j = ks.index(k)
+            basis[:, 2 + j], basis[:, 2 + m + j] = ck, sk
+    if keep is not None:
+        use = np.asarray(keep, bool)[ok][:, [k - 1 for k in ks]]
+        basis[:, 2 : 2 + m] *= use[:, :, None]
+        basis[:, 2 + m :] *= use[:, :, None]
+    gram = basis @ basis.transpose(0, 2, 1)
+    proj = basis @ y
+    # A left-out harmonic's terms are zero: a whisker of ridge keeps the solve regular.
+    gram += 1e-9 * n * np.eye(gram.shape[1])
+    coef = np.linalg.solve(gram, proj[..., None])[..., 0]
+    explained = (coef * proj).sum(axis=1)  # yᵀXβ: what the fit takes from yᵀy
+    out[ok] = np.clip(explained / total, 0.0, 1.0)
+    return out
 
 
 def _dips(prof: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

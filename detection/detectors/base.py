@@ -28,8 +28,10 @@ class Detection:
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """One entry of the ``detections`` list of the ``detect`` JSON contract."""
-        return {
+        """One entry of the ``detections`` list of the ``detect`` JSON contract (with
+        ``identity`` where the node was named by the lights explaining its stripes:
+        the best light, its share explained, its margin, and why it stayed unknown)."""
+        out = {
             "bbox": [round(float(v), 1) for v in self.bbox],
             "center": [round(float(self.cx), 2), round(float(self.cy), 2)],
             "radius": round(float(self.radius), 2),
@@ -37,6 +39,9 @@ class Detection:
             "fingerprint": self.fingerprint.to_dict() if self.fingerprint else None,
             "node": self.node,
         }
+        if "identity" in self.extra:
+            out["identity"] = self.extra["identity"]
+        return out
 
 
 def clipped_box(cx: float, cy: float, r: float, width: int, height: int) -> tuple[float, float, float, float] | None:
@@ -159,6 +164,21 @@ class without_ipp:  # noqa: N801 (a context manager, named as contextlib's are)
 
     def __exit__(self, *exc: object) -> None:
         cv2.ipp.setUseIPP(self._was)
+
+
+def transposed(det: Detection) -> Detection:
+    """The detection of a transposed frame in the frame's own coordinates (x and y swapped)."""
+    x, y, w, h = det.bbox
+    det.cx, det.cy = det.cy, det.cx
+    det.bbox = (y, x, h, w)
+    return det
+
+
+def detect_across_columns(detect, gray: LazyGray) -> list[Detection]:
+    """``detect`` (a detector that reads the sensor's rows as image rows) run on a frame
+    whose sensor rows are its columns: on the transposed frame, detections swapped back."""
+    full = gray.full if gray.full is not None else to_gray(gray)
+    return [transposed(d) for d in detect(LazyGray(cv2.transpose(full)))]
 
 
 def default_radius_range(width: int, height: int) -> tuple[float, float]:
