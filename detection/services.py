@@ -17,6 +17,7 @@ from django.utils import timezone
 
 from configs.choices import Modulation
 from configs.services import current_lights
+from detection import limits
 from detection.annotate import annotate, encode_png
 from detection.camera import Camera
 from detection.choices import CaptureSource, CaptureState
@@ -50,12 +51,80 @@ def node_lights(testbed: Testbed) -> list[NodeLight]:
     return sorted(lights, key=lambda light: light.name)
 
 
-def robot_client(robot: Robot) -> RobotClient:
+def robot_client(robot: Robot, timeout: float | None = None) -> RobotClient:
     """A client for the robot, if its address is still an allowed one (the setting may have changed)."""
     problem = robot_url_problem(robot.base_url, settings.ROBOT_ALLOWED_ORIGINS)
     if problem:
         raise RobotError(f"the robot's address is not usable: {problem}")
-    return RobotClient(robot.base_url)
+    return RobotClient(robot.base_url) if timeout is None else RobotClient(robot.base_url, timeout=timeout)
+
+
+# --- the robot: its address, its camera, its motion
+
+
+def set_robot(testbed: Testbed, *, base_url: str, height_m: float | None = None, user) -> Robot:
+    """Set (or first create) the testbed's robot; a ``ValidationError`` names the field at fault.
+
+    A missing ``height_m`` keeps the robot's (or the model's default for a new one).
+    """
+    robot = Robot.objects.filter(testbed=testbed).first() or Robot(testbed=testbed)
+    robot.base_url = base_url
+    if height_m is not None:
+        robot.height_m = height_m
+    robot.full_clean()
+    robot.save()
+    emit(
+        testbed,
+        "robot.configured",
+        f"Robot set to {robot.base_url}, ceiling {robot.height_m} m above the lens.",
+        actor=_user(user),
+    )
+    return robot
+
+
+def robot_of(testbed: Testbed) -> Robot:
+    """The testbed's robot, or a ``RobotError`` saying to set its address first."""
+    robot = Robot.objects.filter(testbed=testbed).first()
+    if robot is None:
+        raise RobotError(f"testbed {testbed.slug} has no robot; set its address first")
+    return robot
+
+
+def probe_robot(robot: Robot) -> dict:
+    """Whether the robot answers: its camera settings, or a ``RobotError`` (a short timeout: a page waits)."""
+    return robot_client(robot, timeout=limits.ROBOT_PROBE_TIMEOUT_S).get_settings()
+
+
+def camera_settings(robot: Robot) -> dict:
+    """The robot camera's settings as the robot reports them."""
+    return robot_client(robot).get_settings()
+
+
+def set_camera_settings(robot: Robot, settings_: dict, *, user) -> dict:
+    """Send camera settings to the robot; answers the settings now in force (traced)."""
+    answer = robot_client(robot).put_settings(**settings_)
+    emit(robot.testbed, "robot.camera", f"Camera settings: {settings_}.", actor=_user(user))
+    return answer
+
+
+def drive_robot(
+    robot: Robot,
+    *,
+    direction: str,
+    speed: float = limits.DRIVE_SPEED_DEFAULT,
+    duration_ms: int = limits.DRIVE_DURATION_DEFAULT_MS,
+    user,
+) -> dict:
+    """One drive command; answers what the robot said (traced)."""
+    answer = robot_client(robot).drive(direction=direction, speed=speed, duration_ms=duration_ms)
+    emit(
+        robot.testbed,
+        "robot.drive",
+        f"Drive {direction} at {speed:.0%} for {duration_ms} ms.",
+        actor=_user(user),
+        data={"direction": direction, "speed": speed, "duration_ms": duration_ms},
+    )
+    return answer
 
 
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):
@@ -94,8 +163,7 @@ def _shown_name(filename: str | None) -> str:
 
 def create_robot_capture(*, testbed: Testbed, user, detector: str = "") -> Capture:
     """A pending capture whose frame the worker fetches from the testbed's robot."""
-    if not Robot.objects.filter(testbed=testbed).exists():
-        raise RobotError(f"testbed {testbed.slug} has no robot; set its address first")
+    robot_of(testbed)
     capture = Capture.objects.create(
         testbed=testbed, source=CaptureSource.ROBOT, created_by=_user(user), detector=detector
     )

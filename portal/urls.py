@@ -1,5 +1,6 @@
 from django.urls import include, path
 
+from portal.views.detection import detection, detection_fragment
 from portal.views.home import home
 from portal.views.overview import overview
 
@@ -8,6 +9,8 @@ app_name = "portal"
 # Every page of one testbed lives below testbeds/<slug>/ (names in portal.navigation).
 testbed_pages = [
     path("", overview, name="overview"),
+    path("detection/", detection, name="detection"),
+    path("detection/<slug:fragment>/", detection_fragment, name="detection-fragment"),
 ]
 
 urlpatterns = [

@@ -1,12 +1,13 @@
 from django.urls import reverse
 from rest_framework import serializers
 
+from detection import limits
 from detection.detectors import available as available_detectors
 from detection.models import Capture, Robot
 from detection.robot_client import DIRECTIONS
 from vlp_site.validators import FiniteFloatField
 
-MAX_FRAME_BYTES = 64 * 1024 * 1024
+MAX_FRAME_BYTES = limits.MAX_FRAME_BYTES
 
 
 class CaptureSerializer(serializers.ModelSerializer):
@@ -88,17 +89,25 @@ class RobotSerializer(serializers.ModelSerializer):
 
 
 class PeriodicSerializer(serializers.Serializer):
-    period_s = FiniteFloatField(min_value=0.5, max_value=86_400)
+    period_s = FiniteFloatField(min_value=limits.PERIOD_MIN_S, max_value=limits.PERIOD_MAX_S)
 
 
 class DriveSerializer(serializers.Serializer):
     direction = serializers.ChoiceField(choices=DIRECTIONS)
-    speed = FiniteFloatField(min_value=0, max_value=1, default=0.5)
-    duration_ms = serializers.IntegerField(min_value=0, max_value=60_000, default=500)
+    speed = FiniteFloatField(
+        min_value=limits.DRIVE_SPEED_MIN, max_value=limits.DRIVE_SPEED_MAX, default=limits.DRIVE_SPEED_DEFAULT
+    )
+    duration_ms = serializers.IntegerField(
+        min_value=0, max_value=limits.DRIVE_DURATION_MAX_MS, default=limits.DRIVE_DURATION_DEFAULT_MS
+    )
 
 
 class CameraSettingsSerializer(serializers.Serializer):
-    exposure_us = FiniteFloatField(required=False, min_value=1, max_value=1_000_000)
-    gain = FiniteFloatField(required=False, min_value=0, max_value=64)
-    width = serializers.IntegerField(required=False, min_value=16, max_value=10_000)
-    height = serializers.IntegerField(required=False, min_value=16, max_value=10_000)
+    exposure_us = FiniteFloatField(required=False, min_value=limits.EXPOSURE_MIN_US, max_value=limits.EXPOSURE_MAX_US)
+    gain = FiniteFloatField(required=False, min_value=limits.GAIN_MIN, max_value=limits.GAIN_MAX)
+    width = serializers.IntegerField(
+        required=False, min_value=limits.FRAME_SIDE_MIN_PX, max_value=limits.FRAME_SIDE_MAX_PX
+    )
+    height = serializers.IntegerField(
+        required=False, min_value=limits.FRAME_SIDE_MIN_PX, max_value=limits.FRAME_SIDE_MAX_PX
+    )

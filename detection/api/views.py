@@ -24,7 +24,6 @@ from detection.robot_client import RobotError
 from nodes.access import has_role, visible_testbeds
 from nodes.choices import Role
 from vlp_site.parsers import JSONParser
-from vlp_site.trace.services import emit
 
 
 class _TestbedScoped:
@@ -45,14 +44,12 @@ class _TestbedScoped:
             raise Http404("This testbed has no robot yet.")
         return robot
 
-    def command_robot(self, call, kind: str, message: str) -> Response:
-        """Send one command to the robot, trace it, and answer with what the robot said."""
+    def command_robot(self, call) -> Response:
+        """Send one command to the robot (a service, which traces it) and answer with what the robot said."""
         try:
-            answer = call(services.robot_client(self.get_robot()))
+            return Response(call(self.get_robot()))
         except RobotError as exc:
             return _robot_error(exc)
-        emit(self.get_testbed(), kind, message, actor=self.request.user)
-        return Response(answer)
 
 
 def _robot_error(exc: RobotError) -> Response:
@@ -136,16 +133,9 @@ class RobotView(_TestbedScoped, APIView):
     def put(self, request, slug):
         testbed = self.get_testbed()
         self.require(Role.MANAGER, "set the robot")
-        robot = Robot.objects.filter(testbed=testbed).first()
-        serializer = RobotSerializer(robot, data=request.data)
+        serializer = RobotSerializer(Robot.objects.filter(testbed=testbed).first(), data=request.data)
         serializer.is_valid(raise_exception=True)
-        robot = serializer.save(testbed=testbed)
-        emit(
-            testbed,
-            "robot.configured",
-            f"Robot set to {robot.base_url}, ceiling {robot.height_m} m above the lens.",
-            actor=request.user,
-        )
+        robot = services.set_robot(testbed, **serializer.validated_data, user=request.user)
         return Response(RobotSerializer(robot).data)
 
 
@@ -154,10 +144,7 @@ class RobotCameraView(_TestbedScoped, APIView):
 
     @extend_schema(responses=CameraSettingsSerializer)
     def get(self, request, slug):
-        try:
-            return Response(services.robot_client(self.get_robot()).get_settings())
-        except RobotError as exc:
-            return _robot_error(exc)
+        return self.command_robot(services.camera_settings)
 
     @extend_schema(request=CameraSettingsSerializer, responses=CameraSettingsSerializer)
     def put(self, request, slug):
@@ -165,9 +152,7 @@ class RobotCameraView(_TestbedScoped, APIView):
         incoming = CameraSettingsSerializer(data=request.data)
         incoming.is_valid(raise_exception=True)
         settings = incoming.validated_data
-        return self.command_robot(
-            lambda robot: robot.put_settings(**settings), "robot.camera", f"Camera settings: {settings}."
-        )
+        return self.command_robot(lambda robot: services.set_camera_settings(robot, settings, user=request.user))
 
 
 class RobotDriveView(_TestbedScoped, APIView):
@@ -177,11 +162,7 @@ class RobotDriveView(_TestbedScoped, APIView):
         incoming = DriveSerializer(data=request.data)
         incoming.is_valid(raise_exception=True)
         command = incoming.validated_data
-        return self.command_robot(
-            lambda robot: robot.drive(**command),
-            "robot.drive",
-            f"Drive {command['direction']} at {command['speed']:.0%} for {command['duration_ms']} ms.",
-        )
+        return self.command_robot(lambda robot: services.drive_robot(robot, **command, user=request.user))
 
 
 class RobotPeriodicView(_TestbedScoped, APIView):
