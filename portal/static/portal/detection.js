@@ -69,7 +69,8 @@
     body.set("direction", direction);
     form.dataset.driving = direction;
     try {
-      const answer = await fetch(form.action, {
+      // Not form.action: the form has an input named "action", which that property would be.
+      const answer = await fetch(form.getAttribute("action"), {
         method: "POST",
         body,
         headers: { "HX-Request": "true" },
