@@ -7,6 +7,7 @@ new capture from the action's answer (htmx), as it would from the trace with a l
 import math
 
 import pytest
+from django.template.defaultfilters import floatformat
 from playwright.sync_api import expect
 
 from detection.models import Capture
@@ -54,7 +55,7 @@ def test_an_operator_fetches_a_frame_and_sees_the_annotated_frame_and_the_nodes(
         timeout=WAIT_MS,
     )
     pose = capture.result["pose"]
-    expect(page.locator("#panel-latest .pose")).to_contain_text(f"{pose['x']:.3f} m")
+    expect(page.locator("#panel-latest .pose")).to_contain_text(f"{floatformat(pose['x'], 3)} m")
     # The gallery shows it too, its thumbnail loaded lazily from the same safe URL.
     expect(page.locator("#panel-gallery img[loading=lazy]")).to_have_count(1, timeout=WAIT_MS)
 

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
+from django.template.defaultfilters import floatformat
 from django.test import Client
 from django.urls import reverse
 
@@ -121,7 +122,7 @@ def test_a_manager_sets_the_robot_address_and_the_page_says_whether_it_answers(u
     assert "not checked yet" in page  # a page render never waits for the robot
     # With script, the state is asked for once the page is loaded; without, ?check=1 asks.
     state = text_of(manager.get(fragment_url("robot")))
-    assert "✔ answers" in state
+    assert "✔ answers" in state and "Camera at 640×480 px, exposure 60.0 µs, gain 2.0." in state
     assert "✔ answers" in text_of(manager.get(page_url() + "?check=1"))
 
 
@@ -183,10 +184,13 @@ def test_an_operator_fetches_a_frame_and_sees_the_nodes_and_the_pose(users, robo
     table = table[: table.index("</table>")]
     for detection in capture.result["detections"]:
         assert f"<td>{detection['node']}</td>" in table
-        assert f"PWM {detection['fingerprint']['frequency_hz']:.1f} Hz" in table
+        assert f"PWM {floatformat(detection['fingerprint']['frequency_hz'], 1)} Hz" in table
     assert sorted(d["node"] for d in capture.result["detections"]) == ["N1", "N2", "N3"]
     pose = capture.result["pose"]
-    assert f"{pose['x']:.3f} m" in html and f"{pose['y']:.3f} m" in html and "heading" in html
+    assert f"{floatformat(pose['x'], 3)} m" in html and f"{floatformat(pose['y'], 3)} m" in html and "heading" in html
+    # The connection panel's line about the robot is redrawn after a capture: it fetched just now.
+    meta = text_of(operator.get(fragment_url("robot-meta")))
+    assert "Last frame fetched: none yet" not in meta and "Last frame fetched: 20" in meta
     # The image is served only by the API's sniffed-type view, to members.
     image = operator.get(annotated)
     assert image.status_code == 200 and image["Content-Type"] == "image/png"
@@ -335,7 +339,7 @@ def test_an_uploaded_frame_is_detected_and_shown(users, scene_testbed, eager_cel
     assert capture.state == "done" and capture.source == "upload"
     html = text_of(operator.get(page_url()))
     assert "<td>N1</td>" in html and "<td>N2</td>" in html and "<td>N3</td>" in html
-    assert f"{capture.result['pose']['x']:.3f} m" in html
+    assert f"{floatformat(capture.result['pose']['x'], 3)} m" in html
 
 
 @pytest.mark.django_db(transaction=True)  # the request commits: the eager worker runs inside it

@@ -77,8 +77,9 @@ def detection(request, place: Place):
 
 @testbed_page
 def detection_fragment(request, place: Place, fragment: str):
-    """One panel of the page, for htmx: ``latest`` (204 while nothing changed), ``gallery``,
-    ``fetch``, and ``robot`` (asks the robot whether it answers)."""
+    """One part of the page, for htmx: ``latest`` (204 while nothing changed), ``gallery``,
+    ``fetch``, ``robot-meta`` (its address, last fetch and error) and ``robot`` (asks the robot
+    whether it answers)."""
     if fragment == "latest":
         latest = _latest(place)
         token = _token(latest)
@@ -87,6 +88,9 @@ def detection_fragment(request, place: Place, fragment: str):
         return render(request, PANELS["latest"], {"place": place, **_latest_context(latest, pinned=False)})
     if fragment == "gallery":
         return render(request, PANELS["gallery"], {"place": place, **_gallery_context(request, place)})
+    if fragment == "robot-meta":
+        robot = Robot.objects.filter(testbed=place.testbed).first()
+        return render(request, "portal/detection_robot_meta.html", {"place": place, "robot": robot})
     if fragment == "fetch":
         return render(request, PANELS["fetch"], _context(request, place))
     if fragment == "robot":
@@ -140,8 +144,11 @@ def _status(robot: Robot | None, check: bool) -> dict:
     try:
         camera = services.probe_robot(robot)
     except RobotError as exc:
-        return {"checked": True, "answers": False, "text": f"Does not answer: {exc}"}
-    return {"checked": True, "answers": True, "camera": camera, "text": "Answers."}
+        return {"checked": True, "answers": False, "text": str(exc)}
+    # The robot's own figures, as it sent them (the client checks the keys, not the types).
+    c = camera
+    shown = f"Camera at {c['width']}×{c['height']} px, exposure {c['exposure_us']} µs, gain {c['gain']}."
+    return {"checked": True, "answers": True, "camera": camera, "text": shown}
 
 
 # --- the latest capture and the gallery
