@@ -126,3 +126,22 @@ def test_an_uploaded_png_is_detected_and_shown(site, users, scene_testbed, eager
     page.get_by_role("button", name="Upload and detect").click()
     expect(page.locator("#panel-upload .errorlist")).to_contain_text("notes.png", timeout=WAIT_MS)
     assert Capture.objects.count() == 1
+
+
+def test_a_capture_made_elsewhere_appears_by_the_trace_or_by_polling_while_one_is_pending(
+    site, users, testbed, media, page
+):
+    # A worker's captures (say, of periodic fetching): the page learns of them without a reload.
+    pending = Capture.objects.create(testbed=testbed, source="robot")
+    open_page(page, site, "viewer")
+    latest = page.locator("#panel-latest")
+    expect(latest).to_contain_text("Waiting for the detector", timeout=WAIT_MS)
+    # No live link on this WSGI server: while a capture is pending the panel asks every few seconds.
+    Capture.objects.filter(pk=pending.pk).update(state="failed", reason="the robot's frame is neither a PNG nor a JPEG")
+    expect(latest).to_contain_text("Failed: the robot's frame is neither a PNG nor a JPEG", timeout=WAIT_MS)
+    # Nothing pending now, so no more asking; a trace event (as live.js re-sends it) brings the next one.
+    later = Capture.objects.create(testbed=testbed, source="upload", state="failed", reason="a later one")
+    event = "{detail: {kind: 'capture.failed', data: {capture: id}}}"
+    page.evaluate(f"id => document.dispatchEvent(new CustomEvent('vlp:trace', {event}))", later.pk)
+    expect(latest).to_contain_text(f"#{later.pk}", timeout=WAIT_MS)
+    expect(page.locator("#panel-gallery")).to_contain_text("(2)", timeout=WAIT_MS)

@@ -123,6 +123,7 @@ def test_a_manager_sets_the_robot_address_and_the_page_says_whether_it_answers(u
     # With script, the state is asked for once the page is loaded; without, ?check=1 asks.
     state = text_of(manager.get(fragment_url("robot")))
     assert "✔ answers" in state and "Camera at 640×480 px, exposure 60.0 µs, gain 2.0." in state
+    assert 'hx-trigger="every 30s"' in state  # and asks again while the page is open
     assert "✔ answers" in text_of(manager.get(page_url() + "?check=1"))
 
 
@@ -237,6 +238,15 @@ def test_periodic_fetching_starts_with_its_period_and_stops(users, robot, testbe
     assert "■ off" in text_of(operator.get(page_url()))
     kinds = list(TraceEvent.objects.filter(kind__startswith="robot.periodic").values_list("kind", flat=True))
     assert sorted(kinds) == ["robot.periodic_started", "robot.periodic_stopped"]
+
+
+def test_the_fetch_panel_fragment_says_whether_periodic_fetching_is_on(users, robot):
+    operator = browser_for(users["operator"])
+    assert 'data-periodic="off"' in text_of(operator.get(fragment_url("fetch")))
+    post(operator, "periodic_start", period_s="3")
+    panel = text_of(operator.get(fragment_url("fetch")))
+    assert panel.startswith('<section class="card panel" id="panel-fetch"') and 'data-periodic="on"' in panel
+    assert "every 3 s" in panel
 
 
 def test_a_period_out_of_bounds_is_refused_beside_the_field(users, robot):

@@ -40,6 +40,7 @@ from portal.forms.detection import (
 
 GALLERY_PAGE_SIZE = 12  # captures per gallery page
 LIVE_POLL_S = 2  # seconds between checks for news while the live link is down and something is under way
+ROBOT_RECHECK_S = 30  # seconds between asking the robot again whether it answers, while the page is open
 CAPTURES_CHANGED = "vlp-captures"  # the client event after an action that made a capture
 
 # Panels of the page: the template each is drawn by (its element id is "panel-<name>").
@@ -94,7 +95,7 @@ def detection_fragment(request, place: Place, fragment: str):
     if fragment == "fetch":
         return render(request, PANELS["fetch"], _context(request, place))
     if fragment == "robot":
-        context = _context(request, place, check=True)
+        context = {**_context(request, place, check=True), "recheck_s": ROBOT_RECHECK_S}
         response = render(request, "portal/detection_robot_state.html", context)
         if request.GET.get("camera") == "1" and context["status"]["answers"]:
             # The camera form, filled in with what the robot has now (out of band: its own panel).
