@@ -30,6 +30,9 @@
   }
 
   window.vlpDetection = {
+    get connected() {
+      return connected;
+    },
     shouldPoll() {
       if (connected) return false;
       const latest = document.getElementById("panel-latest");
