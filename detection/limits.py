@@ -1,6 +1,6 @@
 """Bounds of what a client may ask of captures and the robot, named once for the API and the portal."""
 
-# Periodic fetching (the model's check constraint says the same).
+# Periodic fetching (the model's validators and check constraint too).
 PERIOD_MIN_S = 0.5
 PERIOD_MAX_S = 86_400
 

@@ -5,6 +5,7 @@ from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import models
 from django.db.models import Q
 
+from detection import limits
 from detection.choices import CaptureSource, CaptureState
 from detection.validators import validate_robot_url
 from vlp_site.validators import validate_finite
@@ -34,7 +35,7 @@ class Robot(models.Model):
         "periodic fetch period (s)",
         null=True,
         blank=True,
-        validators=[validate_finite, MinValueValidator(0.5), MaxValueValidator(86_400)],
+        validators=[validate_finite, MinValueValidator(limits.PERIOD_MIN_S), MaxValueValidator(limits.PERIOD_MAX_S)],
         help_text="Empty: no periodic fetching.",
     )
     fetch_generation = models.PositiveIntegerField(default=0, editable=False)
@@ -47,7 +48,8 @@ class Robot(models.Model):
             # The upper bound refuses NaN in PostgreSQL, where NaN compares above every number.
             models.CheckConstraint(condition=Q(height_m__gt=0, height_m__lte=20), name="robot_height_in_range"),
             models.CheckConstraint(
-                condition=Q(fetch_period_s__isnull=True) | Q(fetch_period_s__gte=0.5, fetch_period_s__lte=86_400),
+                condition=Q(fetch_period_s__isnull=True)
+                | Q(fetch_period_s__gte=limits.PERIOD_MIN_S, fetch_period_s__lte=limits.PERIOD_MAX_S),
                 name="robot_period_at_least_half_a_second",
             ),
         ]
