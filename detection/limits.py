@@ -19,8 +19,12 @@ GAIN_MAX = 64
 FRAME_SIDE_MIN_PX = 16
 FRAME_SIDE_MAX_PX = 10_000
 
-# An uploaded frame.
+# An uploaded frame, and the least of the camera figures given with it.
 MAX_FRAME_BYTES = 64 * 1024 * 1024
+UPLOAD_FOCAL_MIN_PX = 1
+UPLOAD_ROW_TIME_MIN_US = 0.01
+UPLOAD_HEIGHT_MIN_M = 0.01
+UPLOAD_EXPOSURE_MIN_US = 0
 
 # Asking the robot whether it answers, for a page that waits for the answer (seconds).
 ROBOT_PROBE_TIMEOUT_S = 2.0

@@ -56,12 +56,12 @@ class CaptureRequestSerializer(serializers.Serializer):
     source = serializers.ChoiceField(choices=["upload", "robot"], default="upload")
     frame = serializers.FileField(required=False)
     detector = serializers.CharField(required=False, allow_blank=True, default="")
-    focal_px = FiniteFloatField(required=False, min_value=1)
+    focal_px = FiniteFloatField(required=False, min_value=limits.UPLOAD_FOCAL_MIN_PX)
     cx = FiniteFloatField(required=False)
     cy = FiniteFloatField(required=False)
-    row_time_us = FiniteFloatField(required=False, min_value=0.01)
-    height_m = FiniteFloatField(required=False, min_value=0.01)
-    exposure_us = FiniteFloatField(required=False, min_value=0)
+    row_time_us = FiniteFloatField(required=False, min_value=limits.UPLOAD_ROW_TIME_MIN_US)
+    height_m = FiniteFloatField(required=False, min_value=limits.UPLOAD_HEIGHT_MIN_M)
+    exposure_us = FiniteFloatField(required=False, min_value=limits.UPLOAD_EXPOSURE_MIN_US)
 
     def validate_detector(self, value):
         if value and value not in available_detectors():

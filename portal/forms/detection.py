@@ -107,12 +107,14 @@ class UploadForm(_PanelForm):
 
     frame = forms.FileField(label="Frame (PNG or JPEG)")
     detector = forms.ChoiceField(label="Detector", required=False, choices=_detector_choices)
-    focal_px = forms.FloatField(label="Focal length (px)", required=False, min_value=1)
+    focal_px = forms.FloatField(label="Focal length (px)", required=False, min_value=limits.UPLOAD_FOCAL_MIN_PX)
     cx = forms.FloatField(label="Principal point u (px)", required=False)
     cy = forms.FloatField(label="Principal point v (px)", required=False)
-    row_time_us = forms.FloatField(label="Row time (µs)", required=False, min_value=0.01)
-    height_m = forms.FloatField(label="Ceiling height above the lens (m)", required=False, min_value=0.01)
-    exposure_us = forms.FloatField(label="Exposure (µs)", required=False, min_value=0)
+    row_time_us = forms.FloatField(label="Row time (µs)", required=False, min_value=limits.UPLOAD_ROW_TIME_MIN_US)
+    height_m = forms.FloatField(
+        label="Ceiling height above the lens (m)", required=False, min_value=limits.UPLOAD_HEIGHT_MIN_M
+    )
+    exposure_us = forms.FloatField(label="Exposure (µs)", required=False, min_value=limits.UPLOAD_EXPOSURE_MIN_US)
 
     def clean_frame(self):
         frame = self.cleaned_data["frame"]
