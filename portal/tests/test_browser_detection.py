@@ -5,6 +5,7 @@ new capture from the action's answer (htmx), as it would from the trace with a l
 """
 
 import math
+import re
 
 import pytest
 from django.template.defaultfilters import floatformat
@@ -145,3 +146,54 @@ def test_a_capture_made_elsewhere_appears_by_the_trace_or_by_polling_while_one_i
     page.evaluate(f"id => document.dispatchEvent(new CustomEvent('vlp:trace', {event}))", later.pk)
     expect(latest).to_contain_text(f"#{later.pk}", timeout=WAIT_MS)
     expect(page.locator("#panel-gallery")).to_contain_text("(2)", timeout=WAIT_MS)
+
+
+# --- with the real platform: a real Celery worker runs the capture, the trace socket brings it
+
+
+@pytest.fixture(scope="module")
+def platform_with_robot():
+    from configs.tests.conftest import require_integration_services
+    from simulator.harness import Platform
+    from simulator.robot.scene import default_scene
+    from simulator.robot.server import start_robot_server
+
+    require_integration_services()
+    server, thread = start_robot_server(default_scene(), seed=4)
+    server.robot.update_settings({"exposure_us": 60})
+    running = Platform(
+        [{"slug": "it-robot", "nodes": 0, "eui_prefix": "70b3d57ee0"}], env={"ROBOT_ALLOWED_ORIGINS": server.url}
+    )
+    try:
+        running.start()
+        yield running, server
+    finally:
+        running.stop()
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=5)
+
+
+@pytest.mark.integration
+def test_on_the_real_platform_a_fetched_frame_arrives_through_the_live_trace(platform_with_robot, page):
+    platform, robot_server = platform_with_robot
+    page.goto(f"{platform.origin}/accounts/login/?next=/testbeds/it-robot/detection/")
+    page.fill("input[name=username]", "operator")  # the harness's user, a manager of its testbeds
+    page.fill("input[name=password]", "it-operator")
+    page.click("button[type=submit]")
+    page.wait_for_url(f"{platform.origin}/testbeds/it-robot/detection/")
+    page.wait_for_function("() => window.vlpDetection && window.vlpDetection.connected", timeout=WAIT_MS)
+    page.fill("#robot_base_url", robot_server.url)
+    page.fill("#robot_height_m", "1.1")
+    page.get_by_role("button", name="Save the robot").click()
+    expect(page.locator("#panel-connection .note")).to_contain_text("Robot address set", timeout=WAIT_MS)
+    expect(page.locator("#robot-state")).to_contain_text("answers", timeout=WAIT_MS)
+    page.get_by_role("button", name="Fetch one frame").click()
+    # The worker runs it after the answer: the page hears of it from the trace, not by asking.
+    expect(page.locator("#panel-fetch .note")).to_contain_text("queued", timeout=WAIT_MS)
+    assert page.evaluate("() => window.vlpDetection.shouldPoll()") is False
+    latest = page.locator("#panel-latest")
+    expect(latest).to_contain_text("✔ Done", timeout=30_000)
+    # No node of this testbed is lit, so the three lights are found but not named.
+    expect(latest.locator("table.nodes-found")).to_contain_text("not identified")
+    expect(latest.locator("figure img")).to_have_attribute("src", re.compile(r"/captures/\d+/annotated/$"))
