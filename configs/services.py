@@ -4,14 +4,16 @@ A request names a modulation, base parameters, an ordered list of nodes and an
 optional step per parameter; node *i* gets base + *i* × step. Everything is
 checked before anything is written — ranges (no silent wrapping), node
 eligibility, fingerprint uniqueness — and then the configuration and all its
-node rows are saved in one transaction: all or nothing.
+node rows are saved in one transaction: all or nothing. ``plan_configuration`` is
+that checking alone, saving nothing: ``create_configuration`` saves its plan, and
+the preview (API and portal) shows it.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 from collections.abc import Collection, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 from django.core.exceptions import ValidationError
@@ -178,26 +180,149 @@ def _check_nodes(testbed: Testbed, nodes: Sequence[Node], errors: _Errors) -> No
             errors.add("nodes", f"{node.name} ({node.dev_eui}) is disabled.")
 
 
-def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightConfig]], errors: _Errors) -> None:
+@dataclass(frozen=True)
+class PlannedLight:
+    """One node's share of a planned configuration: its resolved parameters and light.
+
+    ``problem`` is why this node cannot be configured so (its parameters out of
+    range; ``light`` is then None); ``clash`` names the node that already takes its
+    fingerprint (another node's intended light, or an earlier node of the request).
+    """
+
+    position: int
+    node: Node
+    values: dict[str, int | None]
+    light: codec.LightConfig | None
+    payload: bytes = b""
+    problem: str = ""
+    clash: str = ""
+
+
+@dataclass
+class Plan:
+    """What a configuration request would do, saving nothing: each node's light in order,
+    the fingerprint clashes, the errors by field, and the downlinks' slots if sent now."""
+
+    modulation: str
+    base: dict[str, int | None]
+    step: dict[str, int]
+    lights: list[PlannedLight]
+    errors: dict[str, list[str]]
+    slots: list[pacing.Slot] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors
+
+    @property
+    def clashes(self) -> list[PlannedLight]:
+        return [planned for planned in self.lights if planned.clash]
+
+    @property
+    def expected_completion_at(self) -> dt.datetime | None:
+        """When the last downlink would be on air and through, if the request were sent now."""
+        if not self.slots:
+            return None
+        return self.slots[-1].send_at + dt.timedelta(milliseconds=self.slots[-1].airtime_ms)
+
+    def raise_if_invalid(self) -> None:
+        if self.errors:
+            raise PlanningError(self.errors)
+
+
+def _base(modulation, frequency_hz, duty_cycle_pct, amplitude_pct, phase_deg) -> dict[str, int | None]:
+    base = {
+        Parameter.FREQUENCY_HZ: frequency_hz,
+        Parameter.DUTY_CYCLE_PCT: duty_cycle_pct,
+        Parameter.AMPLITUDE_PCT: amplitude_pct,
+        Parameter.PHASE_DEG: phase_deg,
+    }
+    if modulation == Modulation.SIN and phase_deg is None:
+        base[Parameter.PHASE_DEG] = 0  # a sine without a phase starts at 0°
+    return base
+
+
+def _resolve_lights(modulation, base, step, nodes: Sequence[Node], errors: _Errors) -> list[PlannedLight]:
+    lights: list[PlannedLight] = []
+    for index, node in enumerate(nodes):
+        values = _resolve(modulation, base, step, index)
+        light = light_from_parameters(modulation, **values)
+        try:
+            codec.validate_light(light)
+        except codec.PayloadError as exc:
+            problem = f"{node.name} ({node.dev_eui}), node {index + 1} of {len(nodes)}: {exc.detail}."
+            errors.add(exc.field, problem)
+            lights.append(PlannedLight(index, node, values, None, problem=problem))
+            continue
+        lights.append(PlannedLight(index, node, values, light, payload=codec.encode_light(light)))
+    return lights
+
+
+def _find_clashes(testbed: Testbed, lights: list[PlannedLight]) -> list[PlannedLight]:
+    """The lights with ``clash`` set where another node already takes (or would take) the fingerprint."""
     owner: dict[tuple, str] = {}
-    planned_ids = {node.pk for node, _ in planned}
-    frequencies = {light.frequency_hz for _, light in planned if fingerprint(light) is not None}
+    planned_ids = {planned.node.pk for planned in lights}
+    keyed = [(planned, fingerprint(planned.light) if planned.light is not None else None) for planned in lights]
+    frequencies = {planned.light.frequency_hz for planned, key in keyed if key is not None}
     for light, name, dev_eui in _intended_at(testbed, frequencies, planned_ids):
         key = fingerprint(light)
         if key is not None:
             owner[key] = f"{name} ({dev_eui}), which already shows it"
-    for node, light in planned:
-        key = fingerprint(light)
-        if key is None:
-            continue
-        if key in owner:
-            errors.add(
-                "nodes",
-                f"{node.name} ({node.dev_eui}) would show {describe(light)}, the same fingerprint as {owner[key]}; "
-                "change the base or the step, or allow duplicates.",
-            )
-        else:
-            owner[key] = f"{node.name} ({node.dev_eui}) in this request"
+    out = []
+    for planned, key in keyed:
+        if key is not None and key in owner:
+            planned = replace(planned, clash=owner[key])
+        elif key is not None:
+            owner[key] = f"{planned.node.name} ({planned.node.dev_eui}) in this request"
+        out.append(planned)
+    return out
+
+
+def plan_configuration(
+    *,
+    testbed: Testbed,
+    modulation: str,
+    nodes: Sequence[Node],
+    frequency_hz: int | None = None,
+    duty_cycle_pct: int | None = None,
+    amplitude_pct: int | None = None,
+    phase_deg: int | None = None,
+    step: Mapping[str, int] | None = None,
+    allow_duplicates: bool = False,
+    schedule: bool = True,
+) -> Plan:
+    """Plan a configuration request and save nothing: the one rule of ``create_configuration``
+    and of the preview.
+
+    Node *i* of ``nodes`` gets base + *i* × step; ranges, node eligibility and fingerprint
+    clashes against the testbed's other intended lights are checked. Clashes are always
+    named; they are errors unless ``allow_duplicates``. With ``schedule`` the downlinks'
+    slots are planned as if sent now (not reserved: ``create_configuration`` plans them
+    again under the testbed's lock).
+    """
+    step = dict(step or {})
+    base = _base(modulation, frequency_hz, duty_cycle_pct, amplitude_pct, phase_deg)
+    errors = _Errors()
+    _check_request(modulation, base, step, nodes, errors)
+    if errors.by_field:  # a request of the wrong shape: nothing to resolve
+        return Plan(modulation, base, step, [], errors.by_field)
+    _check_nodes(testbed, nodes, errors)
+    lights = _find_clashes(testbed, _resolve_lights(modulation, base, step, nodes, errors))
+    if not allow_duplicates:
+        for planned in lights:
+            if planned.clash:
+                errors.add(
+                    "nodes",
+                    f"{planned.node.name} ({planned.node.dev_eui}) would show {describe(planned.light)}, "
+                    f"the same fingerprint as {planned.clash}; change the base or the step, or allow duplicates.",
+                )
+    slots: list[pacing.Slot] = []
+    if schedule and not errors.by_field:
+        try:
+            slots = pacing.plan(testbed, [len(planned.payload) for planned in lights])
+        except ValueError as exc:  # a payload too long for the data rate, or a data rate the region lacks
+            errors.add("nodes", f"Cannot send to testbed {testbed.slug}: {exc}.")
+    return Plan(modulation, base, step, lights, errors.by_field, slots)
 
 
 def create_configuration(
@@ -218,66 +343,46 @@ def create_configuration(
 
     Raises ``PlanningError`` and saves nothing when any node cannot be configured.
     """
-    step = dict(step or {})
-    base = {
-        Parameter.FREQUENCY_HZ: frequency_hz,
-        Parameter.DUTY_CYCLE_PCT: duty_cycle_pct,
-        Parameter.AMPLITUDE_PCT: amplitude_pct,
-        Parameter.PHASE_DEG: phase_deg,
-    }
-    if modulation == Modulation.SIN and phase_deg is None:
-        base[Parameter.PHASE_DEG] = 0  # a sine without a phase starts at 0°
-    errors = _Errors()
-    _check_request(modulation, base, step, nodes, errors)
-    errors.raise_if_any()
-    _check_nodes(testbed, nodes, errors)
-
-    planned: list[tuple[Node, codec.LightConfig, dict]] = []
-    for index, node in enumerate(nodes):
-        values = _resolve(modulation, base, step, index)
-        light = light_from_parameters(modulation, **values)
-        try:
-            codec.validate_light(light)
-        except codec.PayloadError as exc:
-            errors.add(exc.field, f"{node.name} ({node.dev_eui}), node {index + 1} of {len(nodes)}: {exc.detail}.")
-            continue
-        planned.append((node, light, values))
-    errors.raise_if_any()
-
     with transaction.atomic():
-        # Serialise planning per testbed so two requests cannot both take a fingerprint.
+        # Serialise planning per testbed so two requests cannot both take a fingerprint
+        # or a slot: the plan is made, and saved, under the testbed's lock.
         pacing.lock_schedule(testbed)
-        if not allow_duplicates:
-            _check_fingerprints(testbed, [(node, light) for node, light, _ in planned], errors)
-            errors.raise_if_any()
+        plan = plan_configuration(
+            testbed=testbed,
+            modulation=modulation,
+            nodes=nodes,
+            frequency_hz=frequency_hz,
+            duty_cycle_pct=duty_cycle_pct,
+            amplitude_pct=amplitude_pct,
+            phase_deg=phase_deg,
+            step=step,
+            allow_duplicates=allow_duplicates,
+        )
+        plan.raise_if_invalid()
+        planned = plan.lights
+        slots = plan.slots
         configuration = Configuration.objects.create(
             testbed=testbed,
             created_by=user if getattr(user, "is_authenticated", False) else None,
             modulation=modulation,
-            step=step,
+            step=plan.step,
             node_order=[node.dev_eui for node in nodes],
             allow_duplicates=allow_duplicates,
             note=note,
-            **{key: value for key, value in base.items() if key in PARAMETERS[Modulation(modulation)]},
+            **{key: value for key, value in plan.base.items() if key in PARAMETERS[Modulation(modulation)]},
         )
-        payloads = [codec.encode_light(light) for _, light, _ in planned]
-        try:
-            slots = pacing.plan(testbed, [len(payload) for payload in payloads])
-        except ValueError as exc:  # a payload too long for the data rate, or a data rate the region lacks
-            errors.add("nodes", f"Cannot send to testbed {testbed.slug}: {exc}.")
-            errors.raise_if_any()
         rows = NodeConfiguration.objects.bulk_create(
             NodeConfiguration(
                 configuration=configuration,
-                node=node,
-                position=index,
+                node=light.node,
+                position=light.position,
                 modulation=modulation,
-                payload=payload,
+                payload=light.payload,
                 expected_send_at=slot.send_at,
                 airtime_ms=slot.airtime_ms,
-                **values,
+                **light.values,
             )
-            for index, ((node, light, values), payload, slot) in enumerate(zip(planned, payloads, slots, strict=True))
+            for light, slot in zip(planned, slots, strict=True)
         )
         # One delivery task per node (through a fan-out task for many), once the rows are
         # visible to the worker. Commit hooks run in the order they are added: this one
@@ -300,10 +405,10 @@ def create_configuration(
                         "node_configurations": [
                             {
                                 "id": row.pk,
-                                "dev_eui": node.dev_eui,
+                                "dev_eui": light.node.dev_eui,
                                 "expected_send_at": row.expected_send_at.isoformat(),
                             }
-                            for row, (node, _, _) in zip(rows, planned, strict=True)
+                            for row, light in zip(rows, planned, strict=True)
                         ],
                     },
                 ),
@@ -335,6 +440,6 @@ def cancel_configuration(configuration: Configuration, *, user) -> delivery.Canc
 
 
 def _summary(configuration: Configuration, planned) -> str:
-    lights = ", ".join(f"{node.name}: {describe(light)}" for node, light, _ in planned[:5])
+    lights = ", ".join(f"{item.node.name}: {describe(item.light)}" for item in planned[:5])
     more = f" and {len(planned) - 5} more" if len(planned) > 5 else ""
     return f"Configuration #{configuration.pk} queued for {len(planned)} node(s) — {lights}{more}."

@@ -3,7 +3,7 @@ from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
 from configs.choices import Modulation, Parameter, State
-from configs.models import Configuration, NodeConfiguration
+from configs.models import Configuration, NodeConfiguration, describe
 from configs.pacing import expected_completion
 from nodes.api.serializers import EUISerializerField, VisibleTestbedField
 
@@ -160,3 +160,43 @@ class NodeLightSerializer(serializers.Serializer):
 
     def get_pending(self, node) -> NodeConfigurationSerializer(allow_null=True):
         return self._row(node, "pending")
+
+
+class PlannedLightSerializer(serializers.Serializer):
+    """One node's resolved light in a preview, with what would keep it from being configured."""
+
+    position = serializers.IntegerField(help_text="Index of the node in the request's order (from 0).")
+    dev_eui = serializers.CharField(source="node.dev_eui")
+    node = serializers.CharField(source="node.name")
+    frequency_hz = serializers.IntegerField(source="values.frequency_hz", allow_null=True)
+    duty_cycle_pct = serializers.IntegerField(source="values.duty_cycle_pct", allow_null=True)
+    amplitude_pct = serializers.IntegerField(source="values.amplitude_pct", allow_null=True)
+    phase_deg = serializers.IntegerField(source="values.phase_deg", allow_null=True)
+    light = serializers.SerializerMethodField(help_text="The light as a person reads it ('' when out of range).")
+    problem = serializers.CharField(help_text="Why these parameters cannot be sent ('' when they can).")
+    clash = serializers.CharField(help_text="The node that already takes this fingerprint ('' when none).")
+
+    def get_light(self, planned) -> str:
+        return "" if planned.light is None else describe(planned.light)
+
+
+class ConfigurationPreviewSerializer(serializers.Serializer):
+    """What a configuration request would do, as the planning service answers it; nothing is saved."""
+
+    valid = serializers.BooleanField(source="ok", help_text="Whether creating it now would succeed.")
+    lights = PlannedLightSerializer(many=True)
+    clashes = serializers.SerializerMethodField(help_text="One sentence per node whose fingerprint is taken.")
+    errors = serializers.DictField(
+        child=serializers.ListField(child=serializers.CharField()),
+        help_text="The service's messages by request field, as a create would answer them in a 400.",
+    )
+    expected_completion_at = serializers.DateTimeField(
+        allow_null=True, help_text="When the last downlink would be through if sent now, by the pacing."
+    )
+
+    def get_clashes(self, plan) -> list[str]:
+        return [
+            f"{planned.node.name} ({planned.node.dev_eui}) would show {describe(planned.light)}, "
+            f"the same fingerprint as {planned.clash}."
+            for planned in plan.clashes
+        ]

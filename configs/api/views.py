@@ -12,6 +12,7 @@ from configs import services
 from configs.api.filters import ConfigurationFilter, NodeConfigurationFilter
 from configs.api.serializers import (
     CancelResultSerializer,
+    ConfigurationPreviewSerializer,
     ConfigurationRequestSerializer,
     ConfigurationSerializer,
     NodeConfigurationSerializer,
@@ -43,25 +44,42 @@ class ConfigurationViewSet(mixins.CreateModelMixin, viewsets.ReadOnlyModelViewSe
             .order_by("-created_at", "-pk")
         )
 
-    @extend_schema(request=ConfigurationRequestSerializer, responses={201: ConfigurationSerializer})
-    def create(self, request, *args, **kwargs):
+    def _request(self, request):
+        """The validated request: its testbed, its nodes in order, and the other fields."""
         incoming = ConfigurationRequestSerializer(data=request.data, context=self.get_serializer_context())
         incoming.is_valid(raise_exception=True)
         data = dict(incoming.validated_data)
         testbed = data.pop("testbed")
-        if not has_role(request.user, testbed, self.write_role):
-            raise PermissionDenied("Only the testbed's operators and managers configure lights.")
         dev_euis = data.pop("nodes")
         found = {node.dev_eui: node for node in Node.objects.filter(dev_eui__in=dev_euis)}
         # A node of a testbed the user cannot see is reported as absent, not as foreign.
         missing = [eui for eui in dev_euis if eui not in found or not _visible(found[eui], request.user, testbed)]
         if missing:
             raise ValidationError({"nodes": [f"No node {eui} in testbed {testbed.slug}." for eui in missing]})
-        configuration = services.create_configuration(
-            testbed=testbed, user=request.user, nodes=[found[eui] for eui in dev_euis], **data
-        )
+        return testbed, [found[eui] for eui in dev_euis], data
+
+    @extend_schema(request=ConfigurationRequestSerializer, responses={201: ConfigurationSerializer})
+    def create(self, request, *args, **kwargs):
+        testbed, nodes, data = self._request(request)
+        if not has_role(request.user, testbed, self.write_role):
+            raise PermissionDenied("Only the testbed's operators and managers configure lights.")
+        configuration = services.create_configuration(testbed=testbed, user=request.user, nodes=nodes, **data)
         # The configuration as the service saved it, rows included: nothing to read back.
         return Response(self.get_serializer(configuration).data, status=status.HTTP_201_CREATED)
+
+    @extend_schema(request=ConfigurationRequestSerializer, responses={200: ConfigurationPreviewSerializer})
+    @action(detail=False, methods=["post"])
+    def preview(self, request):
+        """What creating this configuration would do — each node's resolved light in order, the
+        fingerprint clashes and the errors by field — saving nothing. Any member may preview.
+
+        A request the planning service refuses is still answered 200, with ``valid`` false and
+        its ``errors`` (those a create would answer in a 400); a malformed one is a 400.
+        """
+        testbed, nodes, data = self._request(request)
+        data.pop("note", None)
+        plan = services.plan_configuration(testbed=testbed, nodes=nodes, **data)
+        return Response(ConfigurationPreviewSerializer(plan).data)
 
     @extend_schema(request=None, responses={200: CancelResultSerializer})
     @action(detail=True, methods=["post"])

@@ -40,6 +40,7 @@ ENDPOINTS = (
     "configurations-list",
     "configurations-detail",
     "configurations-create",
+    "configurations-preview",
     "trace-list",
     "lights",
     "captures-list",
@@ -119,6 +120,7 @@ def _requests(world: World, n: int):
         "configurations-list": ("get", "/api/v1/configurations/", None, 200),
         "configurations-detail": ("get", f"/api/v1/configurations/{configuration}/", None, 200),
         "configurations-create": ("post", "/api/v1/configurations/", body, 201),
+        "configurations-preview": ("post", "/api/v1/configurations/preview/", body, 200),
         "trace-list": ("get", "/api/v1/trace/", None, 200),
         "lights": ("get", "/api/v1/testbeds/lab-a/lights/", None, 200),
         "captures-list": ("get", "/api/v1/testbeds/lab-a/captures/", None, 200),
@@ -140,6 +142,8 @@ def _rows(payload) -> int:
         return len(payload["results"])
     if isinstance(payload, dict) and "node_configurations" in payload:
         return len(payload["node_configurations"])
+    if isinstance(payload, dict) and "lights" in payload:
+        return len(payload["lights"])
     return 1
 
 
@@ -152,7 +156,7 @@ def test_the_queries_of_an_endpoint_are_pinned_and_do_not_grow_with_its_rows(db,
     if os.environ.get("VLP_QUERY_COUNTS_SHOW"):
         print(f"\n{endpoint}: {small} queries with {SMALL} rows, {large} with {LARGE}")
     # The rows were really there: a list shows more of them, so the equal count means something.
-    if endpoint.endswith(("-list", "node-configurations", "lights", "configurations-create")):
+    if endpoint.endswith(("-list", "node-configurations", "lights", "configurations-create", "-preview")):
         assert _rows(large_payload) > _rows(small_payload), endpoint
     assert large == small, f"{endpoint}: {small} queries with {SMALL} rows but {large} with {LARGE} (an N+1)"
     assert small == expected, f"{endpoint}: {small} queries on {connection.vendor}, query_counts.json says {expected}"
