@@ -1,5 +1,6 @@
 from django.urls import include, path
 
+from portal.views import configure
 from portal.views.home import home
 from portal.views.overview import overview
 
@@ -8,6 +9,10 @@ app_name = "portal"
 # Every page of one testbed lives below testbeds/<slug>/ (names in portal.navigation).
 testbed_pages = [
     path("", overview, name="overview"),
+    path("configure/", configure.configure, name="configure"),
+    path("configure/preview/", configure.preview, name="configure-preview"),
+    path("configure/rows/", configure.rows, name="configure-rows"),
+    path("configure/<int:pk>/cancel/", configure.cancel, name="configure-cancel"),
 ]
 
 urlpatterns = [
