@@ -32,6 +32,9 @@ from pathlib import Path
 import redis
 
 ROOT = Path(__file__).resolve().parent.parent
+# Password users of every seeded testbed, for a browser to log in at /accounts/login/: the
+# "operator" (the token's user) is a manager of every testbed, the "viewer" only views.
+LOGINS = {"operator": "it-operator", "viewer": "it-viewer"}
 PYTHON = sys.executable
 
 SEED = r"""
@@ -41,7 +44,8 @@ from rest_framework.authtoken.models import Token
 from nodes import services
 from nodes.models import Node, Testbed
 spec = json.loads(input())
-user = get_user_model().objects.create_user("operator", password="it-operator")
+user = get_user_model().objects.create_user("operator", password=spec["logins"]["operator"])
+viewer = get_user_model().objects.create_user("viewer", password=spec["logins"]["viewer"])
 token = Token.objects.create(user=user).key
 # The harness's own probe of where listeners run (GET /api/v1/broker/ names them to staff only).
 staff = get_user_model().objects.create_user("harness", password="it-harness", is_staff=True)
@@ -50,6 +54,7 @@ for tb in spec["testbeds"]:
     testbed = Testbed.objects.create(name=tb["slug"], slug=tb["slug"], application_id=tb["slug"],
                                      region=tb.get("region", "EU868"), rx2_data_rate=tb.get("dr", 0))
     services.set_membership(testbed=testbed, member=user, role="manager", user=user)
+    services.set_membership(testbed=testbed, member=viewer, role="viewer", user=user)
     nodes = [Node(testbed=testbed, name=f"n{i:04}", dev_eui=f"{tb['eui_prefix']}{i:06x}") for i in range(tb["nodes"])]
     Node.objects.bulk_create(nodes)
     out["testbeds"][tb["slug"]] = [n.dev_eui for n in nodes]
@@ -213,7 +218,8 @@ class Platform:
             self.env = self._environment()
             self._run([PYTHON, "manage.py", "migrate", "--noinput", "-v", "0"])
             seeded = self._run(
-                [PYTHON, "manage.py", "shell", "-c", SEED], stdin=json.dumps({"testbeds": self.testbeds_spec})
+                [PYTHON, "manage.py", "shell", "-c", SEED],
+                stdin=json.dumps({"testbeds": self.testbeds_spec, "logins": LOGINS}),
             )
             data = json.loads(seeded.split("SEED", 1)[1])
             self.token, self.staff_token, self.nodes = data["token"], data["staff_token"], data["testbeds"]

@@ -1,0 +1,160 @@
+"""The configuration page in a real Chromium against the real platform (``simulator.harness``:
+uvicorn, a Celery worker, the listener, the virtual network server, Mosquitto, PostgreSQL).
+
+One platform for the module. Each test logs in through the login form with a password user of
+the harness's seed (``simulator.harness.LOGINS``) and checks what it changed through the REST API.
+Without the services or Chromium they skip, except in CI, where they fail.
+"""
+
+import pytest
+from playwright.sync_api import expect
+
+from configs.tests.conftest import require_integration_services
+from simulator.harness import LOGINS, Platform
+
+pytestmark = [pytest.mark.browser, pytest.mark.integration]
+
+SLUG = "it-portal"
+WAIT_MS = 15_000  # for anything that goes through the worker, the broker and the simulator
+# Seconds from a downlink to the node's report in the virtual network server: long enough that a
+# freshly submitted configuration is still on its way when its page has loaded.
+REPORT_DELAY_S = "3"
+
+
+@pytest.fixture(scope="module")
+def platform():
+    require_integration_services()
+    running = Platform(
+        # US915 DR13: 13 ms on air and no duty-cycle rule, so downlinks leave at once.
+        [{"slug": SLUG, "region": "US915", "dr": 13, "nodes": 4, "eui_prefix": "70b3d57ed1"}],
+        simulator=[
+            "--airtime-scale",
+            "0",
+            "--report-delay",
+            REPORT_DELAY_S,
+            "--alive-interval",
+            "0",
+            "--region",
+            "US915",
+            "--data-rate",
+            "13",
+        ],
+    ).start()
+    yield running
+    running.stop()
+
+
+def open_configure(page, platform, username):
+    page.set_default_timeout(WAIT_MS)
+    path = f"/testbeds/{SLUG}/configure/"
+    page.goto(f"{platform.origin}/accounts/login/?next={path}")
+    page.fill("input[name=username]", username)
+    page.fill("input[name=password]", LOGINS[username])
+    page.click("button[type=submit]")
+    page.wait_for_url(f"**{path}")
+    expect(page.locator(".handle").first).to_be_visible()  # the page's script is running
+
+
+def entry(page, name):
+    return page.locator(f'#node-order li[data-name="{name}"]')
+
+
+def fill_pwm(page, frequency, duty, step, names):
+    page.fill("#id_frequency_hz", str(frequency))
+    page.fill("#id_duty_cycle_pct", str(duty))
+    page.fill("#id_step_frequency_hz", str(step))
+    for name in names:
+        entry(page, name).locator("input[name=nodes]").check()
+
+
+def preview_frequencies(page):
+    return page.locator('#preview td[data-param="frequency_hz"]')
+
+
+def latest_rows(platform):
+    status, body = platform.api("GET", f"/api/v1/configurations/?testbed={SLUG}")
+    assert status == 200
+    rows = body["results"][0]["node_configurations"]
+    return body["results"][0]["id"], [(row["node"], row["frequency_hz"]) for row in rows]
+
+
+def submit(page):
+    page.click("#submit-configuration")
+    expect(page.locator(".messages")).to_contain_text("queued for")
+
+
+def test_nodes_reordered_by_drag_and_drop_get_their_frequencies_in_that_order(page, platform):
+    open_configure(page, platform, "operator")
+    fill_pwm(page, 1000, 30, 100, ["n0000", "n0001", "n0002"])
+    expect(preview_frequencies(page)).to_have_text(["1000", "1100", "1200"])
+    entry(page, "n0002").locator(".handle").drag_to(entry(page, "n0000"))  # up: it takes n0000's place
+    expect(page.locator("#node-order li")).to_have_count(4)
+    names = page.locator("#node-order li").evaluate_all("items => items.map(item => item.dataset.name)")
+    assert names == ["n0002", "n0000", "n0001", "n0003"]
+    expect(entry(page, "n0002").locator(".position-input")).to_have_value("1")
+    expect(page.locator("#preview tbody tr td:nth-child(2)")).to_contain_text(["n0002", "n0000", "n0001"])
+    expect(preview_frequencies(page)).to_have_text(["1000", "1100", "1200"])
+    # Down: n0002 goes onto n0001's place, the last of the three.
+    entry(page, "n0002").locator(".handle").drag_to(entry(page, "n0001"))
+    expect(page.locator("#preview tbody tr td:nth-child(2)")).to_contain_text(["n0000", "n0001", "n0002"])
+    entry(page, "n0001").locator(".handle").drag_to(entry(page, "n0000"))
+    expect(page.locator("#preview tbody tr td:nth-child(2)")).to_contain_text(["n0001", "n0000", "n0002"])
+    submit(page)
+    _, rows = latest_rows(platform)
+    assert rows == [("n0001", 1000), ("n0000", 1100), ("n0002", 1200)]
+
+
+def test_nodes_reordered_by_keyboard_get_their_frequencies_in_that_order(page, platform):
+    open_configure(page, platform, "operator")
+    fill_pwm(page, 2000, 30, 100, ["n0000", "n0001", "n0002"])
+    handle = entry(page, "n0002").locator(".handle")
+    handle.focus()
+    page.keyboard.press("ArrowUp")
+    page.keyboard.press("ArrowUp")
+    expect(handle).to_be_focused()  # the focus stays with the node that moves
+    expect(page.locator("#order-status")).to_have_text("n0002 is now at position 1 of 4.")
+    entry(page, "n0000").locator(".handle").focus()
+    page.keyboard.press("End")
+    expect(page.locator("#preview tbody tr td:nth-child(2)")).to_contain_text(["n0002", "n0001", "n0000"])
+    expect(preview_frequencies(page)).to_have_text(["2000", "2100", "2200"])
+    # The keyboard alone submits it too.
+    page.focus("#submit-configuration")
+    page.keyboard.press("Enter")
+    expect(page.locator(".messages")).to_contain_text("queued for")
+    _, rows = latest_rows(platform)
+    assert rows == [("n0002", 2000), ("n0001", 2100), ("n0000", 2200)]
+
+
+def test_the_rows_of_a_submitted_configuration_reach_applied_without_a_reload(page, platform):
+    open_configure(page, platform, "operator")
+    fill_pwm(page, 3000, 60, 7, ["n0003", "n0001"])
+    expect(page.locator("#preview .verdict")).to_contain_text("Ready to submit: 2 downlink(s)")
+    submit(page)
+    pk, _ = latest_rows(platform)
+    article = page.locator(f"#configuration-{pk}")
+    labels = article.locator("[data-state-label]")
+    expect(labels).to_have_count(2)
+    page.evaluate("window.notReloaded = true")
+    before = labels.all_inner_texts()
+    assert "applied" not in before, before  # still on their way when the page came
+    expect(article.locator("[data-completion]")).to_contain_text("Expected through by")
+    expect(labels).to_have_text(["applied", "applied"], timeout=WAIT_MS)
+    expect(article.locator("[data-progress]")).to_have_text("2 applied · 0 failed · 0 on the way")
+    assert page.evaluate("window.notReloaded") is True
+    expect(article.locator("[data-completion]")).to_have_text("Finished.")
+
+
+def test_a_viewer_sees_the_page_but_cannot_submit(page, platform):
+    open_configure(page, platform, "viewer")
+    button = page.locator("#submit-configuration")
+    expect(button).to_be_disabled()
+    reason = f"Only operators and managers of {SLUG} can do this; you are a viewer."
+    expect(button).to_have_attribute("title", reason)
+    expect(page.locator("#submit-reason")).to_have_text(reason)
+    # The preview saves nothing, so a viewer may still see what a configuration would do.
+    fill_pwm(page, 4000, 10, 1, ["n0000"])
+    expect(page.locator("#preview .verdict")).to_contain_text("Ready to submit: 1 downlink(s)")
+    for cancel in page.locator("#configurations button.danger").all():
+        expect(cancel).to_be_disabled()
+    status, body = platform.api("GET", f"/api/v1/configurations/?testbed={SLUG}")
+    assert all(c["frequency_hz"] != 4000 for c in body["results"])
