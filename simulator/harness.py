@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # Password users of every seeded testbed, for a browser to log in at /accounts/login/: the
 # "operator" (the token's user) is a manager of every testbed, the "viewer" only views.
 LOGINS = {"operator": "it-operator", "viewer": "it-viewer"}
+STARTUP_TIMEOUT_S = 90  # for each process of the platform to come up
 PYTHON = sys.executable
 
 SEED = r"""
@@ -261,9 +262,11 @@ class Platform:
                 "simulator",
                 [PYTHON, "-m", "simulator.network_server", "--mqtt-url", self.mosquitto.url, *self.simulator_args],
             )
-            wait_until(lambda: port_open(self.web_port), 20, what="the web process")
-            wait_until(self.listener_connected, 20, what="the listener to connect")
-            wait_until(self._worker_ready, 30, what="the Celery worker")
+            # Generous: on a loaded machine (2 cores, other suites running) each process takes
+            # many seconds to import Django; a healthy start still returns as soon as it is up.
+            wait_until(lambda: port_open(self.web_port), STARTUP_TIMEOUT_S, what="the web process")
+            wait_until(self.listener_connected, STARTUP_TIMEOUT_S, what="the listener to connect")
+            wait_until(self._worker_ready, STARTUP_TIMEOUT_S, what="the Celery worker")
         except Exception:
             self.stop()
             raise

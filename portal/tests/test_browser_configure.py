@@ -1,10 +1,16 @@
 """The configuration page in a real Chromium against the real platform (``simulator.harness``:
 uvicorn, a Celery worker, the listener, the virtual network server, Mosquitto, PostgreSQL).
 
-One platform for the module. Each test logs in through the login form with a password user of
-the harness's seed (``simulator.harness.LOGINS``) and checks what it changed through the REST API.
+One platform for the module. Each password user of the harness's seed (``simulator.harness.LOGINS``)
+logs in once, through the login form (``log_in``), and each test's browser gets that session's
+cookie; what a test changed is checked through the REST API.
 Without the services or Chromium they skip, except in CI, where they fail.
 """
+
+import http.cookiejar
+import re
+import urllib.parse
+import urllib.request
 
 import pytest
 from playwright.sync_api import expect
@@ -44,14 +50,36 @@ def platform():
     running.stop()
 
 
-def open_configure(page, platform, username):
+@pytest.fixture(scope="module")
+def sessions(platform):
+    """Each password user's session cookie, logged in once for the module (a password check
+    costs the machine about a second: not once per test)."""
+    cookies = {}
+
+    def session(username):
+        if username not in cookies:
+            cookies[username] = log_in(platform, username)
+        return cookies[username]
+
+    return session
+
+
+def log_in(platform, username) -> str:
+    """The login form, posted as a browser posts it: its CSRF token, then the session cookie."""
+    jar = http.cookiejar.CookieJar()
+    opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(jar))
+    form = opener.open(f"{platform.origin}/accounts/login/", timeout=30).read().decode()
+    token = re.search(r'name="csrfmiddlewaretoken" value="([^"]+)"', form).group(1)
+    body = urllib.parse.urlencode({"username": username, "password": LOGINS[username], "csrfmiddlewaretoken": token})
+    opener.open(f"{platform.origin}/accounts/login/", body.encode(), timeout=30).read()
+    return next(cookie.value for cookie in jar if cookie.name == "sessionid")
+
+
+def open_configure(page, platform, sessions, username):
     page.set_default_timeout(WAIT_MS)
-    path = f"/testbeds/{SLUG}/configure/"
-    page.goto(f"{platform.origin}/accounts/login/?next={path}")
-    page.fill("input[name=username]", username)
-    page.fill("input[name=password]", LOGINS[username])
-    page.click("button[type=submit]")
-    page.wait_for_url(f"**{path}")
+    page.context.add_cookies([{"name": "sessionid", "value": sessions(username), "url": platform.origin}])
+    page.goto(f"{platform.origin}/testbeds/{SLUG}/configure/")
+    expect(page.locator(".testbed-name .role")).to_have_text("manager" if username == "operator" else username)
     expect(page.locator(".handle").first).to_be_visible()  # the page's script is running
 
 
@@ -83,8 +111,8 @@ def submit(page):
     expect(page.locator(".messages")).to_contain_text("queued for")
 
 
-def test_nodes_reordered_by_drag_and_drop_get_their_frequencies_in_that_order(page, platform):
-    open_configure(page, platform, "operator")
+def test_nodes_reordered_by_drag_and_drop_get_their_frequencies_in_that_order(page, platform, sessions):
+    open_configure(page, platform, sessions, "operator")
     fill_pwm(page, 1000, 30, 100, ["n0000", "n0001", "n0002"])
     expect(preview_frequencies(page)).to_have_text(["1000", "1100", "1200"])
     entry(page, "n0002").locator(".handle").drag_to(entry(page, "n0000"))  # up: it takes n0000's place
@@ -104,8 +132,8 @@ def test_nodes_reordered_by_drag_and_drop_get_their_frequencies_in_that_order(pa
     assert rows == [("n0001", 1000), ("n0000", 1100), ("n0002", 1200)]
 
 
-def test_nodes_reordered_by_keyboard_get_their_frequencies_in_that_order(page, platform):
-    open_configure(page, platform, "operator")
+def test_nodes_reordered_by_keyboard_get_their_frequencies_in_that_order(page, platform, sessions):
+    open_configure(page, platform, sessions, "operator")
     fill_pwm(page, 2000, 30, 100, ["n0000", "n0001", "n0002"])
     handle = entry(page, "n0002").locator(".handle")
     handle.focus()
@@ -125,27 +153,53 @@ def test_nodes_reordered_by_keyboard_get_their_frequencies_in_that_order(page, p
     assert rows == [("n0002", 2000), ("n0001", 2100), ("n0000", 2200)]
 
 
-def test_the_rows_of_a_submitted_configuration_reach_applied_without_a_reload(page, platform):
-    open_configure(page, platform, "operator")
-    fill_pwm(page, 3000, 60, 7, ["n0003", "n0001"])
-    expect(page.locator("#preview .verdict")).to_contain_text("Ready to submit: 2 downlink(s)")
-    submit(page)
-    pk, _ = latest_rows(platform)
-    article = page.locator(f"#configuration-{pk}")
+def test_a_configuration_appears_and_its_rows_reach_applied_without_a_reload(page, platform, sessions):
+    open_configure(page, platform, sessions, "operator")
+    page.evaluate("window.notReloaded = true")
+    # Made elsewhere (the API) while the page is open: the page learns of it only live.
+    euis = platform.nodes[SLUG]
+    status, body = platform.api(
+        "POST",
+        "/api/v1/configurations/",
+        {
+            "testbed": SLUG,
+            "modulation": "pwm",
+            "nodes": [euis[3], euis[1]],
+            "frequency_hz": 3000,
+            "duty_cycle_pct": 60,
+            "step": {"frequency_hz": 7},
+        },
+    )
+    assert status == 201, body
+    article = page.locator(f"#configuration-{body['id']}")
     labels = article.locator("[data-state-label]")
     expect(labels).to_have_count(2)
-    page.evaluate("window.notReloaded = true")
-    before = labels.all_inner_texts()
-    assert "applied" not in before, before  # still on their way when the page came
-    expect(article.locator("[data-completion]")).to_contain_text("Expected through by")
-    expect(labels).to_have_text(["applied", "applied"], timeout=WAIT_MS)
+    expect(labels).to_have_text(["applied", "applied"])
     expect(article.locator("[data-progress]")).to_have_text("2 applied · 0 failed · 0 on the way")
+    expect(article.locator("[data-completion]")).to_have_text("Finished.")
+    # What each node reported generating (its timer's frequency, near the requested one).
+    achieved = [
+        re.compile(r"^generates 3000(\.0+)? Hz$|^generates 2999\.\d+ Hz$"),
+        re.compile(r"^generates 300[67]\.\d+ Hz$"),
+    ]
+    expect(article.locator("tr[data-row] [data-detail]")).to_have_text(achieved)
     assert page.evaluate("window.notReloaded") is True
+
+
+def test_a_configuration_submitted_on_the_page_is_followed_there_to_applied(page, platform, sessions):
+    open_configure(page, platform, sessions, "operator")
+    fill_pwm(page, 5000, 60, 7, ["n0003"])
+    expect(page.locator("#preview .verdict")).to_contain_text("Ready to submit: 1 downlink(s)")
+    submit(page)
+    pk, rows = latest_rows(platform)
+    assert rows == [("n0003", 5000)]
+    article = page.locator(f"#configuration-{pk}")
+    expect(article.locator("[data-state-label]")).to_have_text(["applied"])
     expect(article.locator("[data-completion]")).to_have_text("Finished.")
 
 
-def test_a_viewer_sees_the_page_but_cannot_submit(page, platform):
-    open_configure(page, platform, "viewer")
+def test_a_viewer_sees_the_page_but_cannot_submit(page, platform, sessions):
+    open_configure(page, platform, sessions, "viewer")
     button = page.locator("#submit-configuration")
     expect(button).to_be_disabled()
     reason = f"Only operators and managers of {SLUG} can do this; you are a viewer."

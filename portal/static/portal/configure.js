@@ -109,15 +109,23 @@
     }, wait);
   }
 
-  function setRow(id, state, reason) {
+  function setRow(id, state, detail) {
     const row = document.querySelector(`#configurations tr[data-row="${id}"]`);
     if (!row || !state) return false;
     row.dataset.state = state;
     const label = row.querySelector("[data-state-label]");
     label.textContent = state;
     label.className = `state state-${state}`;
-    if (reason) row.querySelector("[data-detail]").textContent = reason;
+    if (detail) row.querySelector("[data-detail]").textContent = detail;
     return true;
+  }
+
+  function detailOf(data) {
+    if (data.state === "failed" && data.reason) return data.reason;
+    if (data.state === "applied" && data.achieved_frequency_hz != null) {
+      return `generates ${Number(data.achieved_frequency_hz.toFixed(3))} Hz`;
+    }
+    return "";
   }
 
   function recount(article) {
@@ -138,10 +146,10 @@
     const data = trace.data || {};
     if (!kind.startsWith("delivery.") && !kind.startsWith("configuration.")) return;
     let touched = false;
-    if (data.node_configuration) touched = setRow(data.node_configuration, data.state, data.state === "failed" ? data.reason : "");
+    if (data.node_configuration) touched = setRow(data.node_configuration, data.state, detailOf(data));
     if (Array.isArray(data.node_configurations) && data.state) {
       data.node_configurations.forEach((id) => {
-        touched = setRow(typeof id === "object" ? id.id : id, data.state, data.reason) || touched;
+        touched = setRow(typeof id === "object" ? id.id : id, data.state, detailOf(data)) || touched;
       });
     }
     document.querySelectorAll("#configurations article.configuration").forEach(recount);
