@@ -38,7 +38,7 @@ class ConfigurationForm(forms.Form):
         self.fields["nodes"].choices = [(str(node.pk), node.name) for node in self.testbed_nodes]
         for parameter in Parameter:
             self.fields[STEP_PREFIX + parameter.value] = forms.IntegerField(
-                required=False, label=f"Step of {parameter.label.lower()}"
+                required=False, label=f"Step: {parameter.label}"
             )
         for index, node in enumerate(self.testbed_nodes, start=1):
             self.fields[POSITION_PREFIX + str(node.pk)] = forms.IntegerField(

@@ -212,3 +212,34 @@ def test_a_viewer_sees_the_page_but_cannot_submit(page, platform, sessions):
         expect(cancel).to_be_disabled()
     status, body = platform.api("GET", f"/api/v1/configurations/?testbed={SLUG}")
     assert all(c["frequency_hz"] != 4000 for c in body["results"])
+
+
+@pytest.mark.django_db(transaction=True)
+def test_without_the_live_link_the_rows_are_polled_until_they_are_through(live_server, page, users, nodes):
+    """The fallback: pytest-django's live server speaks no WebSocket, so the page polls the rows."""
+    from configs.models import NodeConfiguration
+    from configs.services import create_configuration
+
+    configuration = create_configuration(
+        testbed=nodes[0].testbed,
+        user=users["operator"],
+        modulation="pwm",
+        nodes=nodes[:2],
+        frequency_hz=600,
+        duty_cycle_pct=50,
+        step={"frequency_hz": 10},
+    )
+    page.set_default_timeout(WAIT_MS)
+    page.goto(f"{live_server.url}/accounts/login/?next=/testbeds/{nodes[0].testbed.slug}/configure/")
+    page.fill("input[name=username]", "viewer")
+    page.fill("input[name=password]", "pw-viewer")
+    page.click("button[type=submit]")
+    labels = page.locator(f"#configuration-{configuration.pk} [data-state-label]")
+    expect(labels).to_have_text(["queued", "queued"])
+    page.evaluate("window.notReloaded = true")
+    NodeConfiguration.objects.filter(configuration=configuration).update(
+        state="applied", achieved_frequency_mhz=600_000
+    )
+    expect(labels).to_have_text(["applied", "applied"])
+    assert page.evaluate("window.notReloaded") is True
+    expect(page.locator(f"#configuration-{configuration.pk} [data-completion]")).to_have_text("Finished.")

@@ -23,6 +23,8 @@ from portal.forms.configure import ConfigurationForm
 
 # How many of the testbed's latest configurations the page follows.
 CONFIGURATIONS_SHOWN = 5
+# Seconds between polls of the rows fragment while rows are on their way and the live link is down.
+ROWS_POLL_S = 5
 
 
 @testbed_page
@@ -150,4 +152,5 @@ def _rows_context(place: Place) -> dict:
         "place": place,
         "followed": followed,
         "any_pending": any(entry["pending"] for entry in followed),
+        "poll_s": ROWS_POLL_S,
     }
