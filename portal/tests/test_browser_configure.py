@@ -243,3 +243,35 @@ def test_without_the_live_link_the_rows_are_polled_until_they_are_through(live_s
     expect(labels).to_have_text(["applied", "applied"])
     assert page.evaluate("window.notReloaded") is True
     expect(page.locator(f"#configuration-{configuration.pk} [data-completion]")).to_have_text("Finished.")
+
+
+@pytest.mark.django_db(transaction=True)
+def test_without_scripts_the_order_is_the_position_numbers_and_the_form_posts(live_server, page, users, nodes):
+    from configs.models import Configuration
+
+    context = page.context.browser.new_context(java_script_enabled=False)
+    plain = context.new_page()
+    plain.set_default_timeout(WAIT_MS)
+    plain.goto(f"{live_server.url}/accounts/login/?next=/testbeds/{nodes[0].testbed.slug}/configure/")
+    plain.fill("input[name=username]", "operator")
+    plain.fill("input[name=password]", "pw-operator")
+    plain.click("button[type=submit]")
+    expect(plain.locator(".handle").first).to_be_hidden()  # no script: no drag handles
+    plain.fill("#id_frequency_hz", "700")
+    plain.fill("#id_duty_cycle_pct", "25")
+    plain.fill("#id_step_frequency_hz", "50")
+    for node, position in ((nodes[0], "3"), (nodes[1], "1"), (nodes[2], "2")):
+        plain.check(f'input[name=nodes][value="{node.pk}"]')
+        plain.fill(f"#id_position_{node.pk}", position)
+    plain.click("#submit-configuration")
+    expect(plain.locator(".messages")).to_contain_text("queued for 3 node(s)")
+    rows = Configuration.objects.get().node_configurations.order_by("position")
+    assert [(row.node.name, row.frequency_hz) for row in rows] == [("node-2", 700), ("node-3", 750), ("node-1", 800)]
+    # A refusal comes back beside its field, with what was typed kept (the form is fresh after a success).
+    plain.fill("#id_frequency_hz", "0")
+    plain.fill("#id_duty_cycle_pct", "25")
+    plain.check(f'input[name=nodes][value="{nodes[0].pk}"]')
+    plain.click("#submit-configuration")
+    expect(plain.locator("#errors-frequency_hz")).to_contain_text("node-1")
+    expect(plain.locator("#id_frequency_hz")).to_have_value("0")
+    context.close()

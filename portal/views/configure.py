@@ -117,7 +117,7 @@ def _page(request, place, form, *, service_errors=None, status=200, refused=""):
         "place": place,
         "form": form,
         "plan": plan,
-        "errors": form.errors_by_field(service_errors) if form.is_bound else form.errors_by_field(),
+        "errors": form.errors_by_field(service_errors),
         "refused": refused,
         **_rows_context(place),
     }
