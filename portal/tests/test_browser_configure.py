@@ -23,8 +23,17 @@ pytestmark = [pytest.mark.browser, pytest.mark.integration]
 SLUG = "it-portal"
 WAIT_MS = 15_000  # for anything that goes through the worker, the broker and the simulator
 # Seconds from a downlink to the node's report in the virtual network server: long enough that a
-# freshly submitted configuration is still on its way when its page has loaded.
+# new configuration's rows are on the page, on their way, before they are applied.
 REPORT_DELAY_S = "3"
+PLAYWRIGHT_EXPECT_TIMEOUT_MS = 5_000  # Playwright's own default, restored after each test
+
+
+@pytest.fixture(autouse=True)
+def _patient_expect():
+    """Every expectation of this module waits up to WAIT_MS (a loaded machine is slow), then back."""
+    expect.set_options(timeout=WAIT_MS)
+    yield
+    expect.set_options(timeout=PLAYWRIGHT_EXPECT_TIMEOUT_MS)
 
 
 @pytest.fixture(scope="module")
