@@ -16,7 +16,7 @@ from functools import partial
 
 from django.core.exceptions import ValidationError
 from django.db import connection, transaction
-from django.db.models import OuterRef, Subquery
+from django.db.models import OuterRef, QuerySet, Subquery
 from django.utils import timezone
 
 from configs import codec, delivery, pacing, tasks
@@ -88,6 +88,40 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
     )
     rows = NodeConfiguration.objects.filter(pk__in=[pk for pk in ids if pk is not None]).select_related("node")
     return {row.node_id: row for row in rows}
+
+
+@dataclass(frozen=True)
+class NodeLights:
+    """A node's current light (latest applied configuration) and the one on its way, if any."""
+
+    current: NodeConfiguration | None
+    pending: NodeConfiguration | None  # the intended light when it is not the current one yet
+
+
+def lights_of(nodes: QuerySet[Node]) -> dict[int, NodeLights]:
+    """``NodeLights`` of each of ``nodes`` (a queryset: a page of a list, or a whole testbed), by node id.
+
+    Two queries whatever the size of the history: each node's newest applied and newest
+    non-failed row ids (index-backed correlated subqueries), then those rows. The rows
+    come without their node: the caller has the nodes.
+    """
+
+    def newest(states):
+        rows = NodeConfiguration.objects.filter(node=OuterRef("pk"), state__in=states)
+        return Subquery(rows.order_by("-queued_at", "-pk").values("pk")[:1])
+
+    ids = (
+        nodes.order_by()
+        .annotate(current_id=newest((State.APPLIED,)), intended_id=newest((*PENDING_STATES, State.APPLIED)))
+        .values_list("pk", "current_id", "intended_id")
+    )
+    pairs = {pk: (current, intended) for pk, current, intended in ids}
+    wanted = {row_id for pair in pairs.values() for row_id in pair if row_id is not None}
+    rows = NodeConfiguration.objects.in_bulk(wanted) if wanted else {}
+    return {
+        pk: NodeLights(rows.get(current), rows.get(intended) if intended != current else None)
+        for pk, (current, intended) in pairs.items()
+    }
 
 
 # Other nodes' intended lights at the requested frequencies, in SQL rather than the ORM:

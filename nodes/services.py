@@ -250,6 +250,13 @@ def set_membership(*, testbed: Testbed, member, role: str, user) -> Membership:
     return membership
 
 
+def add_member(*, testbed: Testbed, member, role: str, user) -> Membership:
+    """Add a new member (``set_membership`` changes the role of one who is a member already)."""
+    if Membership.objects.filter(testbed=testbed, user=member).exists():
+        raise ValidationError({"username": [f"{member.username} is already a member; change their role instead."]})
+    return set_membership(testbed=testbed, member=member, role=role, user=user)
+
+
 @transaction.atomic
 def remove_membership(membership: Membership, *, user) -> None:
     """Remove a member; the testbed keeps a manager."""

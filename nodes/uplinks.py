@@ -229,7 +229,22 @@ def record_alive(node: Node, *, at: dt.datetime, battery_mv: int, temperature_c:
         .filter(Q(last_seen_at__isnull=True) | Q(last_seen_at__lt=at))
         .update(last_seen_at=at, battery_mv=battery_mv, temperature_c=temperature_c)
     )
-    return "handled" if updated else "duplicate"
+    if not updated:
+        return "duplicate"
+    # Debug level: a routine reading, for the pages that show it live (battery, last seen).
+    emit(
+        node.testbed,
+        "node.alive",
+        f"Node {node.name} ({node.dev_eui}) is alive: battery {battery_mv} mV, {temperature_c:g} °C.",
+        level=Level.DEBUG,
+        data={
+            "dev_eui": node.dev_eui,
+            "battery_mv": battery_mv,
+            "temperature_c": temperature_c,
+            "last_seen_at": at.isoformat(),
+        },
+    )
+    return "handled"
 
 
 def record_seen(node: Node, *, at: dt.datetime) -> str:

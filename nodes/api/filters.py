@@ -40,12 +40,17 @@ class NodeSearchFilter(SearchFilter):
     """``?search=``: each term in the name, or in the DevEUI in any spelling (``70-B3-D5``, ``70:b3``)."""
 
     def filter_queryset(self, request, queryset, view):
-        for term in self.get_search_terms(request):
-            match = Q(name__icontains=term)
-            compact = _EUI_SEPARATORS.sub("", term).lower()
-            if compact.startswith("0x"):
-                compact = compact[2:]
-            if compact and _HEX.match(compact):
-                match |= Q(dev_eui__contains=compact)
-            queryset = queryset.filter(match)
-        return queryset
+        return search_nodes(queryset, self.get_search_terms(request))
+
+
+def search_nodes(queryset, terms):
+    """Nodes matching every term: in the name, or in the DevEUI in any spelling (the portal's search too)."""
+    for term in terms:
+        match = Q(name__icontains=term)
+        compact = _EUI_SEPARATORS.sub("", term).lower()
+        if compact.startswith("0x"):
+            compact = compact[2:]
+        if compact and _HEX.match(compact):
+            match |= Q(dev_eui__contains=compact)
+        queryset = queryset.filter(match)
+    return queryset

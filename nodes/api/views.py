@@ -112,11 +112,11 @@ class MemberViewSet(viewsets.ModelViewSet):
         testbed = self.get_testbed()
         if not has_role(self.request.user, testbed, Role.MANAGER):
             raise PermissionDenied("Only the testbed's managers add members.")
-        member = serializer.validated_data["user"]
-        if Membership.objects.filter(testbed=testbed, user=member).exists():
-            raise ValidationError({"username": [f"{member.username} is already a member; change their role instead."]})
-        serializer.instance = services.set_membership(
-            testbed=testbed, member=member, role=serializer.validated_data["role"], user=self.request.user
+        serializer.instance = services.add_member(
+            testbed=testbed,
+            member=serializer.validated_data["user"],
+            role=serializer.validated_data["role"],
+            user=self.request.user,
         )
 
     @extend_schema(request=MemberUpdateSerializer, responses=MemberSerializer)
