@@ -245,3 +245,19 @@ def periodic_tick(robot_id: int, generation: int) -> float | None:
 
 def _user(user):
     return user if getattr(user, "is_authenticated", False) else None
+
+
+def recent_poses(testbed: Testbed, count: int) -> list[dict]:
+    """The robot's poses of the testbed's latest ``count`` finished captures that found one, oldest
+    first: ``{"capture", "at", "x", "y", "yaw"}`` (one query; only the pose of each result is read)."""
+    rows = (
+        Capture.objects.filter(testbed=testbed, state=CaptureState.DONE)
+        .exclude(result__pose=None)
+        .order_by("-created_at", "-pk")
+        .values_list("pk", "created_at", "result__pose")[:count]
+    )
+    poses = []
+    for pk, at, pose in reversed(rows):
+        if isinstance(pose, dict) and all(isinstance(pose.get(key), int | float) for key in ("x", "y", "yaw")):
+            poses.append({"capture": pk, "at": at.isoformat(), "x": pose["x"], "y": pose["y"], "yaw": pose["yaw"]})
+    return poses

@@ -1,5 +1,7 @@
 from django.urls import include, path
 
+from portal.views import members as members_views
+from portal.views import nodes as nodes_views
 from portal.views.home import home
 from portal.views.overview import overview
 
@@ -8,6 +10,17 @@ app_name = "portal"
 # Every page of one testbed lives below testbeds/<slug>/ (names in portal.navigation).
 testbed_pages = [
     path("", overview, name="overview"),
+    path("nodes/", nodes_views.nodes, name="nodes"),
+    path("nodes/add/", nodes_views.node_create, name="node-create"),
+    path("nodes/states/", nodes_views.node_states, name="node-states"),
+    path("nodes/retire/", nodes_views.node_retire_lookup, name="node-retire-lookup"),
+    path("nodes/<str:dev_eui>/", nodes_views.node, name="node"),
+    path("nodes/<str:dev_eui>/retire/", nodes_views.node_retire, name="node-retire"),
+    path("nodes/<str:dev_eui>/purge/", nodes_views.node_purge, name="node-purge"),
+    path("members/", members_views.members, name="members"),
+    path("members/add/", members_views.member_add, name="member-add"),
+    path("members/<str:username>/role/", members_views.member_role, name="member-role"),
+    path("members/<str:username>/remove/", members_views.member_remove, name="member-remove"),
 ]
 
 urlpatterns = [
