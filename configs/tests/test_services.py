@@ -3,7 +3,7 @@ import pytest
 from configs import codec
 from configs.choices import State
 from configs.models import Configuration, NodeConfiguration
-from configs.services import PlanningError, create_configuration, current_lights
+from configs.services import PlanningError, create_configuration, current_lights, lights_of
 from nodes.models import Node
 from vlp_site.trace.models import TraceEvent
 
@@ -208,3 +208,28 @@ def test_creating_a_configuration_emits_one_trace_event_naming_the_lights(testbe
     )
     event = TraceEvent.objects.get(kind="configuration.created")
     assert "node-2: PWM 150 Hz, 50 %" in event.message and event.actor == users["operator"]
+
+
+def test_lights_of_gives_each_node_its_current_light_and_the_one_on_its_way(testbed, users, nodes):
+    first = create_configuration(
+        testbed=testbed,
+        user=users["operator"],
+        modulation="pwm",
+        nodes=nodes[:2],
+        frequency_hz=200,
+        duty_cycle_pct=50,
+        step={"frequency_hz": 100},
+    )
+    NodeConfiguration.objects.filter(pk__in=[row.pk for row in first.saved_rows]).update(state="applied")
+    second = create_configuration(
+        testbed=testbed, user=users["operator"], modulation="pwm", nodes=[nodes[0]], frequency_hz=400, duty_cycle_pct=50
+    )
+    failed = create_configuration(
+        testbed=testbed, user=users["operator"], modulation="pwm", nodes=[nodes[1]], frequency_hz=500, duty_cycle_pct=50
+    )
+    NodeConfiguration.objects.filter(pk=failed.saved_rows[0].pk).update(state="failed", reason="no report from node")
+    lights = lights_of(Node.objects.filter(testbed=testbed))
+    assert lights[nodes[0].pk].current.pk == first.saved_rows[0].pk
+    assert lights[nodes[0].pk].pending.pk == second.saved_rows[0].pk
+    assert lights[nodes[1].pk].current.frequency_hz == 300 and lights[nodes[1].pk].pending is None
+    assert lights[nodes[2].pk].current is None and lights[nodes[2].pk].pending is None

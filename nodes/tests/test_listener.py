@@ -76,6 +76,20 @@ def test_a_duplicate_or_older_alive_uplink_changes_nothing(listener, nodes):
     assert Node.objects.get(pk=nodes[0].pk).battery_mv == 3300
 
 
+def test_an_alive_uplink_is_traced_for_live_pages_once(listener, nodes):
+    at = dt.datetime(2024, 1, 1, 12, 0, tzinfo=dt.UTC)
+    listener.handle_payload(*up(nodes[0], 1, alive_payload(3301), time=at))
+    listener.handle_payload(*up(nodes[0], 1, alive_payload(3301), time=at))  # a duplicate changes nothing
+    events = list(TraceEvent.objects.filter(kind="node.alive"))
+    assert len(events) == 1 and events[0].level == "debug"
+    assert events[0].data == {
+        "dev_eui": nodes[0].dev_eui,
+        "battery_mv": 3301,
+        "temperature_c": 24.56,
+        "last_seen_at": at.isoformat(),
+    }
+
+
 def test_a_join_is_traced_once(listener, nodes):
     message = integration.JoinEvent(deduplication_id="j1", dev_addr="01ab23cd")
     message.time.FromDatetime(dt.datetime(2024, 5, 1, tzinfo=dt.UTC))
