@@ -13,6 +13,7 @@ import datetime as dt
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
+from typing import NamedTuple
 
 from django.core.exceptions import ValidationError
 from django.db import connection, transaction
@@ -90,20 +91,38 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
     return {row.node_id: row for row in rows}
 
 
-@dataclass(frozen=True)
-class NodeLights:
+class Light(NamedTuple):
+    """A node configuration's light and where it stands, as ``lights_of`` reads it (a tuple, not a model
+    instance: a page shows a thousand of them)."""
+
+    id: int
+    modulation: str
+    frequency_hz: int | None
+    duty_cycle_pct: int | None
+    amplitude_pct: int | None
+    phase_deg: int | None
+    state: str
+
+    def describe_light(self) -> str:
+        return describe(
+            light_from_parameters(
+                self.modulation, self.frequency_hz, self.duty_cycle_pct, self.amplitude_pct, self.phase_deg
+            )
+        )
+
+
+class NodeLights(NamedTuple):
     """A node's current light (latest applied configuration) and the one on its way, if any."""
 
-    current: NodeConfiguration | None
-    pending: NodeConfiguration | None  # the intended light when it is not the current one yet
+    current: Light | None
+    pending: Light | None  # the intended light when it is not the current one yet
 
 
 def lights_of(nodes: QuerySet[Node]) -> dict[int, NodeLights]:
     """``NodeLights`` of each of ``nodes`` (a queryset: a page of a list, or a whole testbed), by node id.
 
     Two queries whatever the size of the history: each node's newest applied and newest
-    non-failed row ids (index-backed correlated subqueries), then those rows. The rows
-    come without their node: the caller has the nodes.
+    non-failed row ids (index-backed correlated subqueries), then those rows' lights.
     """
 
     def newest(states):
@@ -117,9 +136,10 @@ def lights_of(nodes: QuerySet[Node]) -> dict[int, NodeLights]:
     )
     pairs = {pk: (current, intended) for pk, current, intended in ids}
     wanted = {row_id for pair in pairs.values() for row_id in pair if row_id is not None}
-    rows = NodeConfiguration.objects.in_bulk(wanted) if wanted else {}
+    rows = NodeConfiguration.objects.filter(pk__in=wanted).values_list(*Light._fields) if wanted else []
+    lights = {row[0]: Light(*row) for row in rows}
     return {
-        pk: NodeLights(rows.get(current), rows.get(intended) if intended != current else None)
+        pk: NodeLights(lights.get(current), lights.get(intended) if intended != current else None)
         for pk, (current, intended) in pairs.items()
     }
 

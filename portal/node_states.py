@@ -9,18 +9,38 @@ from __future__ import annotations
 
 import datetime as dt
 from collections.abc import Iterable
+from typing import NamedTuple
 
 from django.db.models import QuerySet
 from django.utils import timezone
 
 from configs.choices import Modulation
-from configs.models import NodeConfiguration
-from configs.services import NodeLights, lights_of
+from configs.services import Light, NodeLights, lights_of
 from nodes.models import Node
 
 BATTERY_LOW_MV = 3000  # below this a node's battery is called low (mV)
 SILENT_AFTER_S = 900  # no uplink for this long: the node is called silent (s; three alive periods of 300 s)
 STATES_PER_REQUEST = 200  # DevEUIs a live page may ask about in one request
+
+
+class NodeRow(NamedTuple):
+    """What a state reads of a node, for a page of a thousand nodes: a tuple is read several times
+    faster than a model instance is built (``node_rows``)."""
+
+    pk: int
+    name: str
+    dev_eui: str
+    x: float | None
+    y: float | None
+    enabled: bool
+    retired_at: dt.datetime | None
+    last_seen_at: dt.datetime | None
+    battery_mv: int | None
+    temperature_c: float | None
+
+
+def node_rows(nodes: QuerySet[Node]) -> list[NodeRow]:
+    return [NodeRow(*values) for values in nodes.values_list(*NodeRow._fields)]
 
 
 def ago(delta: dt.timedelta) -> str:
@@ -42,7 +62,7 @@ class NodeState:
         "battery_low", "battery_text", "temperature_text", "classes", "summary",
     )  # fmt: skip
 
-    def __init__(self, node: Node, current: NodeConfiguration | None, pending: NodeConfiguration | None, now=None):
+    def __init__(self, node: Node | NodeRow, current: Light | None, pending: Light | None, now=None):
         self.node, self.current, self.pending = node, current, pending
         # The light: lit, off or unknown (never configured) — the glyph's fill.
         if current is None:
@@ -95,7 +115,7 @@ class NodeState:
         }
 
 
-def states_of(nodes: Iterable[Node], *, among: QuerySet[Node] | None = None) -> list[NodeState]:
+def states_of(nodes: Iterable[Node | NodeRow], *, among: QuerySet[Node] | None = None) -> list[NodeState]:
     """The states of ``nodes`` (already loaded), in their order: two queries for all of them.
 
     ``among``: an unsliced queryset that holds them (a whole testbed), asked instead of a
@@ -104,7 +124,8 @@ def states_of(nodes: Iterable[Node], *, among: QuerySet[Node] | None = None) -> 
     nodes = list(nodes)
     if not nodes:
         return []
-    lights = lights_of(among if among is not None else Node.objects.filter(pk__in=[node.pk for node in nodes]))
+    holders = among if among is not None else Node.objects.filter(pk__in=[node.pk for node in nodes])
+    lights = lights_of(holders)
     none = NodeLights(None, None)
     now = timezone.now()
     return [

@@ -229,7 +229,7 @@ def test_lights_of_gives_each_node_its_current_light_and_the_one_on_its_way(test
     )
     NodeConfiguration.objects.filter(pk=failed.saved_rows[0].pk).update(state="failed", reason="no report from node")
     lights = lights_of(Node.objects.filter(testbed=testbed))
-    assert lights[nodes[0].pk].current.pk == first.saved_rows[0].pk
-    assert lights[nodes[0].pk].pending.pk == second.saved_rows[0].pk
+    assert lights[nodes[0].pk].current.id == first.saved_rows[0].pk
+    assert lights[nodes[0].pk].pending.id == second.saved_rows[0].pk
     assert lights[nodes[1].pk].current.frequency_hz == 300 and lights[nodes[1].pk].pending is None
     assert lights[nodes[2].pk].current is None and lights[nodes[2].pk].pending is None

@@ -4,14 +4,11 @@ from detection.services import recent_poses
 from nodes.access import role_in, visible_testbeds_with_role
 from nodes.models import Node
 from portal.access import Place, testbed_page
-from portal.node_states import BATTERY_LOW_MV, STATES_PER_REQUEST, states_of
+from portal.node_states import BATTERY_LOW_MV, STATES_PER_REQUEST, node_rows, states_of
 from portal.room_map import Pose, room_map
 
 TRAIL_POSES = 20  # the robot's trail on the map: its poses of this many latest captures
 UNPLACED_SHOWN = 50  # nodes without x, y listed under the map; the nodes page has them all
-
-# What the plan shows of a node (NodeState reads no other field): a lighter row for a thousand nodes.
-SHOWN_FIELDS = ("name", "dev_eui", "x", "y", "enabled", "retired_at", "last_seen_at", "battery_mv", "temperature_c")
 
 
 @testbed_page
@@ -20,8 +17,7 @@ def overview(request, place: Place):
     recent trail, and the testbeds you belong to. An htmx request gets the map alone (a live page's
     refresh when nodes were added or retired)."""
     in_service = Node.objects.filter(testbed=place.testbed, retired_at__isnull=True)
-    shown = in_service.only(*SHOWN_FIELDS).order_by("name", "pk")
-    states = states_of(shown, among=in_service)
+    states = states_of(node_rows(in_service.order_by("name", "pk")), among=in_service)
     poses = [Pose(p["x"], p["y"], p["yaw"], p["at"], p["capture"]) for p in recent_poses(place.testbed, TRAIL_POSES)]
     unplaced = [s for s in states if s.node.x is None or s.node.y is None]
     context = {
