@@ -31,6 +31,7 @@ from vlp_site.trace.services import emit
 logger = logging.getLogger("vlp.nodes")
 
 DEV_EUI_UNAVAILABLE = "This DevEUI cannot be used here."
+RETIRED_NODE_UNCHANGED = "A retired node is not changed; purge it to use its DevEUI again."
 NODE_FIELDS = ("name", "dev_eui", "join_eui", "description", "x", "y", "z", "enabled")
 
 

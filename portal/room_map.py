@@ -19,8 +19,7 @@ from portal.node_states import NodeState
 
 MAP_MARGIN_M = 0.6  # free ceiling around the outermost nodes (m)
 MAP_MIN_SPAN_M = 2.0  # the smallest room the plan shows (m), so one node is not a giant
-NODE_RADIUS_SHARE = 0.012  # a node's radius as a share of the plan's larger side
-NODE_RADIUS_MAX_M = 0.15  # but never larger (m)
+NODE_RADIUS_SHARE = 0.012  # a node's radius as a share of the plan's larger side: the same on screen in any room
 LABELS_UP_TO = 150  # more nodes than this: names only in titles, or they cover each other
 
 
@@ -58,7 +57,7 @@ class Plan:
 
     @property
     def radius(self) -> float:
-        return min(max(self.width, self.height) * NODE_RADIUS_SHARE, NODE_RADIUS_MAX_M)
+        return max(self.width, self.height) * NODE_RADIUS_SHARE
 
 
 def _f(value: float) -> str:

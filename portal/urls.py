@@ -15,6 +15,7 @@ testbed_pages = [
     path("nodes/states/", nodes_views.node_states, name="node-states"),
     path("nodes/retire/", nodes_views.node_retire_lookup, name="node-retire-lookup"),
     path("nodes/<str:dev_eui>/", nodes_views.node, name="node"),
+    path("nodes/<str:dev_eui>/edit/", nodes_views.node_edit, name="node-edit"),
     path("nodes/<str:dev_eui>/retire/", nodes_views.node_retire, name="node-retire"),
     path("nodes/<str:dev_eui>/purge/", nodes_views.node_purge, name="node-purge"),
     path("members/", members_views.members, name="members"),

@@ -195,7 +195,7 @@ class NodeViewSet(viewsets.ModelViewSet):
 
     def perform_update(self, serializer):
         if serializer.instance.retired_at is not None:
-            raise ValidationError({"retired_at": ["A retired node is not changed; purge it to use its DevEUI again."]})
+            raise ValidationError({"retired_at": [services.RETIRED_NODE_UNCHANGED]})
         serializer.instance = services.update_node(
             serializer.instance, user=self.request.user, **serializer.validated_data
         )

@@ -9,6 +9,7 @@ CREATE, ADD = "create", "add"
 
 
 class NodeForm(ServiceErrorsMixin, forms.Form):
+    unique_together_field = "name"
     mode = forms.ChoiceField(
         label="Where",
         choices=[
@@ -51,6 +52,24 @@ class NodeForm(ServiceErrorsMixin, forms.Form):
     def node_fields(self) -> dict:
         keys = ("name", "dev_eui", "join_eui", "description", "x", "y", "z", "enabled")
         return {key: self.cleaned_data[key] for key in keys}
+
+
+class NodeEditForm(ServiceErrorsMixin, forms.Form):
+    """A node's settings; its testbed and DevEUI are its identity and stay."""
+
+    unique_together_field = "name"
+
+    name = forms.CharField(max_length=100)
+    join_eui = forms.CharField(label="JoinEUI", max_length=32, required=False)
+    description = forms.CharField(required=False, widget=forms.Textarea(attrs={"rows": 2}))
+    x = forms.FloatField(label="x (m)", required=False)
+    y = forms.FloatField(label="y (m)", required=False)
+    z = forms.FloatField(label="z (m)", required=False)
+    enabled = forms.BooleanField(required=False)
+
+    @classmethod
+    def of(cls, node) -> "NodeEditForm":
+        return cls(initial={name: getattr(node, name) for name in cls.base_fields}, prefix="edit")
 
 
 class DevEUIForm(ServiceErrorsMixin, forms.Form):

@@ -453,3 +453,69 @@ def test_the_pages_of_a_big_testbed_take_a_fixed_number_of_queries(
     with django_assert_max_num_queries(6):
         states = client.get(url("node-states", testbed), {"dev_eui": [n.dev_eui for n in big_testbed[:200]]}).json()
     assert len(states["states"]) == 200
+
+
+# --- editing
+
+
+@pytest.mark.django_db
+def test_a_manager_moves_and_renames_a_node(users, testbed, nodes):
+    client = browser(users["manager"])
+    page = client.get(url("node", testbed, dev_eui=nodes[0].dev_eui)).content.decode()
+    assert 'name="edit-x" value="0.75"' in page
+    data = {
+        "edit-name": "door",
+        "edit-x": "4.5",
+        "edit-y": "1",
+        "edit-description": "by the door",
+        "edit-enabled": "on",
+    }
+    answer = client.post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), data)
+    node = Node.objects.get(pk=nodes[0].pk)
+    assert answer.status_code == 302 and (node.name, node.x, node.y, node.description) == (
+        "door",
+        4.5,
+        1.0,
+        "by the door",
+    )
+    assert TraceEvent.objects.filter(kind="node.updated").exists()
+
+
+@pytest.mark.django_db
+def test_an_edit_is_refused_beside_the_field_and_keeps_what_was_typed(users, testbed, nodes):
+    data = {"edit-name": "node-2", "edit-x": "2", "edit-y": "0", "edit-enabled": "on"}
+    answer = browser(users["manager"]).post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), data)
+    page = answer.content.decode()
+    assert answer.status_code == 400 and 'value="node-2"' in page
+    field = page.split('class="field field-name"', 1)[1].split('class="field field-', 1)[0]
+    assert "Node with this Testbed and Name already exists." in field
+    assert Node.objects.get(pk=nodes[0].pk).name == "node-1"
+    data = {"edit-name": "node-1", "edit-join_eui": "zz", "edit-enabled": "on"}
+    page = browser(users["manager"]).post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), data).content.decode()
+    field = page.split('class="field field-join_eui"', 1)[1].split('class="field field-', 1)[0]
+    assert "zz is not an EUI-64" in field
+
+
+@pytest.mark.django_db
+def test_a_retired_node_is_not_edited(users, testbed, nodes, ns):
+    services.retire_node(nodes[0], user=users["manager"])
+    data = {"edit-name": "again", "edit-enabled": "on"}
+    answer = browser(users["manager"]).post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), data)
+    assert answer.status_code == 400 and services.RETIRED_NODE_UNCHANGED in answer.content.decode()
+    assert Node.objects.get(pk=nodes[0].pk).name == "node-1"
+
+
+@pytest.mark.django_db
+@pytest.mark.parametrize("who", ["viewer", "operator"])
+def test_only_managers_edit_nodes(users, testbed, nodes, who):
+    page = browser(users[who]).get(url("node", testbed, dev_eui=nodes[0].dev_eui)).content.decode()
+    assert f'<fieldset class="plain" disabled title="Only managers of Lab A can do this; you are a {who}.">' in page
+    answer = browser(users[who]).post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), {"edit-name": "x"})
+    assert answer.status_code == 403 and Node.objects.get(pk=nodes[0].pk).name == "node-1"
+
+
+@pytest.mark.django_db
+def test_a_taken_name_is_told_beside_the_name(users, testbed, nodes, ns):
+    answer = browser(users["manager"]).post(url("node-create", testbed), new_node(name="node-1"))
+    field = answer.content.decode().split('class="field field-name"', 1)[1].split('class="field field-', 1)[0]
+    assert answer.status_code == 400 and "Node with this Testbed and Name already exists." in field

@@ -15,7 +15,7 @@ from django.db.models import Q
 from django.http import Http404, JsonResponse
 from django.shortcuts import redirect, render
 from django.urls import reverse
-from django.views.decorators.http import require_GET, require_http_methods
+from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
 from configs.models import NodeConfiguration
 from nodes import services
@@ -24,7 +24,7 @@ from nodes.eui import normalize_eui
 from nodes.models import Node
 from nodes.network_servers import NetworkServerUnavailable
 from portal.access import Place, testbed_page
-from portal.forms.nodes import CREATE, DevEUIForm, NodeForm, PurgeForm
+from portal.forms.nodes import CREATE, DevEUIForm, NodeEditForm, NodeForm, PurgeForm
 from portal.node_states import BATTERY_LOW_MV, STATES_PER_REQUEST, states_of
 
 NODES_PER_PAGE = 100
@@ -202,18 +202,44 @@ def node(request, place: Place, dev_eui: str):
     node, moved = _node_or_canonical(request, place, dev_eui, "node")
     if moved:
         return moved
+    return _node_page(request, place, node)
+
+
+def _node_page(request, place: Place, node: Node, *, form=None, status=200):
     history = NodeConfiguration.objects.filter(node=node).order_by("-queued_at", "-pk")
     context = {
         "place": place,
         "node": node,
         "state": states_of([node])[0],
         "history": Paginator(history, HISTORY_PER_PAGE).get_page(request.GET.get("page")),
+        "form": form or NodeEditForm.of(node),
         "battery_low_mv": BATTERY_LOW_MV,
         "states_per_request": STATES_PER_REQUEST,
     }
-    if request.htmx:
+    if request.htmx and status == 200:
         return render(request, "portal/_node_live.html", context)
-    return render(request, "portal/node.html", context)
+    return render(request, "portal/node.html", context, status=status)
+
+
+@testbed_page
+@require_POST
+def node_edit(request, place: Place, dev_eui: str):
+    """Change a node's settings (managers); a retired node stays as it was."""
+    _must_manage(place)
+    node = _node(place, dev_eui)
+    form = NodeEditForm(request.POST, prefix="edit")
+    if node.retired_at:
+        form.add_error(None, services.RETIRED_NODE_UNCHANGED)
+    elif form.is_valid():
+        try:
+            services.update_node(node, user=request.user, **form.cleaned_data)
+        except ValidationError as exc:
+            form.add_service_errors(exc)
+        else:
+            messages.success(request, f"Node {node.name} ({node.dev_eui}) saved.")
+            return redirect("portal:node", slug=place.testbed.slug, dev_eui=node.dev_eui)
+    node.refresh_from_db()  # the page shows the node as stored, the form what was typed
+    return _node_page(request, place, node, form=form, status=400)
 
 
 def _failure(exc: Exception) -> list[str]:
