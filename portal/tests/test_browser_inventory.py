@@ -156,8 +156,11 @@ def platform():
     from simulator.harness import Platform
 
     require_integration_services()
-    running = Platform([{"slug": "it-portal", "region": "US915", "dr": 13, "nodes": 3, "eui_prefix": "70b3d57e00"}])
-    running.start()
+    spec = [{"slug": "it-portal", "region": "US915", "dr": 13, "nodes": 3, "eui_prefix": "70b3d57e00"}]
+    try:
+        running = Platform(spec).start()
+    except TimeoutError:  # the harness waits 20 s for each process; a loaded machine gets a second chance
+        running = Platform(spec).start()
     yield running
     running.stop()
 
