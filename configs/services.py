@@ -15,10 +15,11 @@ import datetime as dt
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import partial
+from typing import NamedTuple
 
 from django.core.exceptions import ValidationError
 from django.db import connection, transaction
-from django.db.models import OuterRef, Subquery
+from django.db.models import OuterRef, QuerySet, Subquery
 from django.utils import timezone
 
 from configs import codec, delivery, pacing, tasks
@@ -90,6 +91,59 @@ def _latest_per_node(testbed: Testbed, states: Sequence[str]) -> dict[int, NodeC
     )
     rows = NodeConfiguration.objects.filter(pk__in=[pk for pk in ids if pk is not None]).select_related("node")
     return {row.node_id: row for row in rows}
+
+
+class Light(NamedTuple):
+    """A node configuration's light and where it stands, as ``lights_of`` reads it (a tuple, not a model
+    instance: a page shows a thousand of them)."""
+
+    id: int
+    modulation: str
+    frequency_hz: int | None
+    duty_cycle_pct: int | None
+    amplitude_pct: int | None
+    phase_deg: int | None
+    state: str
+
+    def describe_light(self) -> str:
+        return describe(
+            light_from_parameters(
+                self.modulation, self.frequency_hz, self.duty_cycle_pct, self.amplitude_pct, self.phase_deg
+            )
+        )
+
+
+class NodeLights(NamedTuple):
+    """A node's current light (latest applied configuration) and the one on its way, if any."""
+
+    current: Light | None
+    pending: Light | None  # the intended light when it is not the current one yet
+
+
+def lights_of(nodes: QuerySet[Node]) -> dict[int, NodeLights]:
+    """``NodeLights`` of each of ``nodes`` (a queryset: a page of a list, or a whole testbed), by node id.
+
+    Two queries whatever the size of the history: each node's newest applied and newest
+    non-failed row ids (index-backed correlated subqueries), then those rows' lights.
+    """
+
+    def newest(states):
+        rows = NodeConfiguration.objects.filter(node=OuterRef("pk"), state__in=states)
+        return Subquery(rows.order_by("-queued_at", "-pk").values("pk")[:1])
+
+    ids = (
+        nodes.order_by()
+        .annotate(current_id=newest((State.APPLIED,)), intended_id=newest((*PENDING_STATES, State.APPLIED)))
+        .values_list("pk", "current_id", "intended_id")
+    )
+    pairs = {pk: (current, intended) for pk, current, intended in ids}
+    wanted = {row_id for pair in pairs.values() for row_id in pair if row_id is not None}
+    rows = NodeConfiguration.objects.filter(pk__in=wanted).values_list(*Light._fields) if wanted else []
+    lights = {row[0]: Light(*row) for row in rows}
+    return {
+        pk: NodeLights(lights.get(current), lights.get(intended) if intended != current else None)
+        for pk, (current, intended) in pairs.items()
+    }
 
 
 # Other nodes' intended lights at the requested frequencies, in SQL rather than the ORM:

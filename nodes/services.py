@@ -31,6 +31,7 @@ from vlp_site.trace.services import emit
 logger = logging.getLogger("vlp.nodes")
 
 DEV_EUI_UNAVAILABLE = "This DevEUI cannot be used here."
+RETIRED_NODE_UNCHANGED = "A retired node is not changed; purge it to use its DevEUI again."
 NODE_FIELDS = ("name", "dev_eui", "join_eui", "description", "x", "y", "z", "enabled")
 
 
@@ -248,6 +249,13 @@ def set_membership(*, testbed: Testbed, member, role: str, user) -> Membership:
         data={"user": member.username, "role": role},
     )
     return membership
+
+
+def add_member(*, testbed: Testbed, member, role: str, user) -> Membership:
+    """Add a new member (``set_membership`` changes the role of one who is a member already)."""
+    if Membership.objects.filter(testbed=testbed, user=member).exists():
+        raise ValidationError({"username": [f"{member.username} is already a member; change their role instead."]})
+    return set_membership(testbed=testbed, member=member, role=role, user=user)
 
 
 @transaction.atomic
