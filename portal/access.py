@@ -41,7 +41,8 @@ class Place:
         if self.holds(role):
             return ""
         needed = "operators and managers" if role == Role.OPERATOR else "managers"
-        return f"Only {needed} of {self.testbed.name} can do this; you are a {self.role}."
+        article = "an" if self.role[:1] in "aeiou" else "a"
+        return f"Only {needed} of {self.testbed.name} can do this; you are {article} {self.role}."
 
     # For templates, which cannot pass an argument: the reason beside a disabled control.
     @property

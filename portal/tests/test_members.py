@@ -39,7 +39,7 @@ def test_every_member_sees_the_members_and_their_roles(users, testbed):
 @pytest.mark.django_db
 @pytest.mark.parametrize("who", ["viewer", "operator"])
 def test_who_is_not_a_manager_sees_the_controls_disabled_with_the_reason(users, testbed, who):
-    reason = f"Only managers of Lab A can do this; you are a {who}."
+    reason = f"Only managers of Lab A can do this; you are {'an' if who == 'operator' else 'a'} {who}."
     page = browser(users[who]).get(url("members", testbed)).content.decode()
     assert page.count(f'<fieldset class="plain" disabled title="{reason}">') == 3 * 2 + 1
     assert f'title="{reason}">Add the member</button>' in page
