@@ -23,6 +23,7 @@ from configs import codec, delivery, pacing, tasks
 from configs.choices import PARAMETERS, PENDING_STATES, Modulation, Parameter, State
 from configs.models import Configuration, NodeConfiguration, describe, light_from_parameters
 from nodes.models import Node, Testbed
+from vlp_site.trace.choices import Level
 from vlp_site.trace.services import Event, emit_many
 
 
@@ -200,7 +201,45 @@ def _check_fingerprints(testbed: Testbed, planned: list[tuple[Node, codec.LightC
             owner[key] = f"{node.name} ({node.dev_eui}) in this request"
 
 
-def create_configuration(
+def create_configuration(*, testbed: Testbed, user, **request) -> Configuration:
+    """Validate and save a configuration (``request``: the fields of ``_create_configuration``).
+
+    A request that cannot be planned raises ``PlanningError``, saves nothing and is
+    traced as ``configuration.rejected`` with the errors, so the trace shows what was
+    refused and why (thesis 5.6: the system log reports every outcome).
+    """
+    try:
+        return _create_configuration(testbed=testbed, user=user, **request)
+    except PlanningError as exc:
+        _trace_rejection(testbed, user, request, exc)
+        raise
+
+
+def _trace_rejection(testbed: Testbed, user, request: Mapping, exc: PlanningError) -> None:
+    errors = exc.errors
+    first = next(iter(errors.values()), [""])[0]
+    more = sum(len(messages) for messages in errors.values()) - 1
+    nodes = request.get("nodes") or []
+    emit_many(
+        testbed,
+        [
+            Event(
+                "configuration.rejected",
+                f"Configuration rejected ({request.get('modulation', '?')}, {len(nodes)} node(s)): {first}"
+                + (f" (and {more} more)" if more > 0 else ""),
+                level=Level.WARNING,
+                data={
+                    "errors": errors,
+                    "modulation": request.get("modulation"),
+                    "nodes": [getattr(node, "dev_eui", str(node)) for node in nodes],
+                },
+            )
+        ],
+        actor=user,
+    )
+
+
+def _create_configuration(
     *,
     testbed: Testbed,
     user,

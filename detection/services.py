@@ -9,8 +9,11 @@ receivers there enqueue the tasks.
 from __future__ import annotations
 
 import math
+import time
+from dataclasses import dataclass
 
 from django.conf import settings
+from django.core.cache import cache
 from django.core.files.base import ContentFile
 from django.db import transaction
 from django.utils import timezone
@@ -50,12 +53,48 @@ def node_lights(testbed: Testbed) -> list[NodeLight]:
     return sorted(lights, key=lambda light: light.name)
 
 
-def robot_client(robot: Robot) -> RobotClient:
+def robot_client(robot: Robot, *, timeout_s: float = 5.0) -> RobotClient:
     """A client for the robot, if its address is still an allowed one (the setting may have changed)."""
     problem = robot_url_problem(robot.base_url, settings.ROBOT_ALLOWED_ORIGINS)
     if problem:
         raise RobotError(f"the robot's address is not usable: {problem}")
-    return RobotClient(robot.base_url)
+    return RobotClient(robot.base_url, timeout=timeout_s)
+
+
+# The status indicator asks every page load whether the robot answers: a short question,
+# its answer kept a while, and one asker at a time, so a dead robot costs one page at most
+# ROBOT_CHECK_TIMEOUT_S every ROBOT_CHECK_TTL_S and the others nothing.
+ROBOT_CHECK_TIMEOUT_S = 0.8
+ROBOT_CHECK_TTL_S = 10.0
+
+
+@dataclass(frozen=True)
+class RobotCheck:
+    """Whether the robot answered ``GET /camera/settings``; ``state``: answers, no answer or checking."""
+
+    state: str
+    detail: str = ""
+    checked_at: float | None = None  # epoch seconds
+
+
+def check_robot(robot: Robot) -> RobotCheck:
+    """Does the robot answer? Cached for ``ROBOT_CHECK_TTL_S``; never waits longer than
+    ``ROBOT_CHECK_TIMEOUT_S``, and not at all while another request is asking."""
+    key = f"robot-check:{robot.pk}:{robot.base_url}"
+    found = cache.get(key)
+    if found is not None:
+        return RobotCheck(**found)
+    if not cache.add(key + ":asking", 1, timeout=ROBOT_CHECK_TIMEOUT_S + 1):
+        return RobotCheck("checking", "another request is asking the robot")
+    try:
+        robot_client(robot, timeout_s=ROBOT_CHECK_TIMEOUT_S).get_settings()
+    except RobotError as exc:
+        result = RobotCheck("no answer", str(exc), time.time())
+    else:
+        result = RobotCheck("answers", "", time.time())
+    cache.set(key, {"state": result.state, "detail": result.detail, "checked_at": result.checked_at}, ROBOT_CHECK_TTL_S)
+    cache.delete(key + ":asking")
+    return result
 
 
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):

@@ -10,7 +10,6 @@ from rest_framework.response import Response
 from rest_framework.views import APIView
 
 from vlp_site.mqtt import status
-from vlp_site.mqtt.connection import parse_mqtt_url
 
 _LISTENER_FIELDS = {
     "client_id": serializers.CharField(required=False, help_text="Staff only."),
@@ -28,13 +27,7 @@ class MemberOfATestbed(BasePermission):
     message = "Only members of a testbed see the platform's broker connection."
 
     def has_permission(self, request, view):
-        user = request.user
-        # ``memberships``: the inventory's reverse relation, read without importing the app.
-        return bool(user and user.is_authenticated and (user.is_staff or user.memberships.exists()))
-
-
-# What only staff see of a listener: where it runs.
-STAFF_ONLY_FIELDS = ("client_id", "host", "pid")
+        return status.visible_to(request.user)
 
 
 class BrokerView(APIView):
@@ -61,23 +54,4 @@ class BrokerView(APIView):
         )
     )
     def get(self, request):
-        listeners = status.listeners()
-        running = [entry for entry in listeners if entry["running"]]
-        connected = [entry for entry in running if entry["state"] == "connected"]
-        if connected:
-            state, since = "connected", min(entry["since"] for entry in connected)
-        elif running:
-            state, since = "disconnected", min(entry["since"] for entry in running)
-        else:
-            state, since = "no listener", listeners[0]["heartbeat_at"] if listeners else None
-        if not request.user.is_staff:
-            listeners = [{k: v for k, v in entry.items() if k not in STAFF_ONLY_FIELDS} for entry in listeners]
-        return Response(
-            {
-                "url": parse_mqtt_url(settings.MQTT_URL).display if request.user.is_staff else "",
-                "network_server": settings.NETWORK_SERVER,
-                "state": state,
-                "since": since,
-                "listeners": listeners,
-            }
-        )
+        return Response({"network_server": settings.NETWORK_SERVER, **status.summary(staff=request.user.is_staff)})

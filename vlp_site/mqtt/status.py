@@ -2,7 +2,8 @@
 
 The listener records its state on every change and a heartbeat every few seconds
 in the ``shared`` cache (Redis, or files under DATA_DIR on one machine);
-``GET /api/v1/broker/`` reads it. A listener whose heartbeat is older than
+``GET /api/v1/broker/`` and the portal's status indicator read it through
+``summary()``. A listener whose heartbeat is older than
 ``STALE_AFTER_S`` is reported as not running.
 """
 
@@ -13,10 +14,16 @@ import os
 import socket
 import time
 
+from django.conf import settings
 from django.core.cache import caches
+
+from vlp_site.mqtt.connection import parse_mqtt_url
 
 INDEX_KEY = "mqtt:listeners"
 STALE_AFTER_S = 15.0
+
+# What only staff see of a listener: where it runs (members see its state and since when).
+STAFF_ONLY_FIELDS = ("client_id", "host", "pid")
 
 
 def _cache():
@@ -75,3 +82,37 @@ def listeners(now: float | None = None) -> list[dict]:
             }
         )
     return sorted(found, key=lambda item: item["heartbeat_at"] or "", reverse=True)
+
+
+def visible_to(user) -> bool:
+    """Who sees the broker connection at all: staff and members of some testbed."""
+    # ``memberships``: the inventory's reverse relation, read without importing the app.
+    return bool(user and user.is_authenticated and (user.is_staff or user.memberships.exists()))
+
+
+def summary(*, staff: bool, now: float | None = None) -> dict:
+    """The platform's broker connection in one word, as the API and the portal show it.
+
+    ``state`` is ``connected`` when a running listener holds a connection (``since``:
+    the earliest of them), ``disconnected`` when listeners run but none is connected,
+    and ``no listener`` when none has reported for ``STALE_AFTER_S``. ``url`` (the
+    broker's address without credentials) and the listeners' ``STAFF_ONLY_FIELDS`` are
+    given to staff only ('' and left out otherwise).
+    """
+    found = listeners(now)
+    running = [entry for entry in found if entry["running"]]
+    connected = [entry for entry in running if entry["state"] == "connected"]
+    if connected:
+        state, since = "connected", min(entry["since"] for entry in connected)
+    elif running:
+        state, since = "disconnected", min(entry["since"] for entry in running)
+    else:
+        state, since = "no listener", found[0]["heartbeat_at"] if found else None
+    if not staff:
+        found = [{k: v for k, v in entry.items() if k not in STAFF_ONLY_FIELDS} for entry in found]
+    return {
+        "url": parse_mqtt_url(settings.MQTT_URL).display if staff else "",
+        "state": state,
+        "since": since,
+        "listeners": found,
+    }
