@@ -105,7 +105,9 @@ def test_all_or_nothing_one_node_out_of_range_saves_no_node(testbed, users, node
             duty_cycle_pct=50,
             step={"frequency_hz": 1000},
         )
-    assert not NodeConfiguration.objects.exists() and not TraceEvent.objects.exists()
+    assert not NodeConfiguration.objects.exists()
+    # Only the refusal is traced (test_rejected_trace.py), nothing of a configuration.
+    assert list(TraceEvent.objects.values_list("kind", flat=True)) == ["configuration.rejected"]
 
 
 def test_a_disabled_node_is_refused(testbed, users, nodes):
