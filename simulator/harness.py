@@ -41,6 +41,7 @@ from rest_framework.authtoken.models import Token
 from nodes import services
 from nodes.models import Node, Testbed
 spec = json.loads(input())
+# "operator" (password "it-operator") is also the browser tests' login (portal/tests/test_browser_live.py).
 user = get_user_model().objects.create_user("operator", password="it-operator")
 token = Token.objects.create(user=user).key
 # The harness's own probe of where listeners run (GET /api/v1/broker/ names them to staff only).
@@ -178,8 +179,10 @@ class Platform:
         simulator: list[str] | None = None,
         worker: list[str] | None = None,
         web: list[str] | None = None,
+        startup_wait_s: float = 20.0,
     ):
         self.testbeds_spec = testbeds
+        self.startup_wait_s = startup_wait_s  # for the web and the listener; more on a machine busy with other runs
         self.extra_env = env or {}
         self.simulator_args = simulator or [
             "--airtime-scale",
@@ -255,9 +258,9 @@ class Platform:
                 "simulator",
                 [PYTHON, "-m", "simulator.network_server", "--mqtt-url", self.mosquitto.url, *self.simulator_args],
             )
-            wait_until(lambda: port_open(self.web_port), 20, what="the web process")
-            wait_until(self.listener_connected, 20, what="the listener to connect")
-            wait_until(self._worker_ready, 30, what="the Celery worker")
+            wait_until(lambda: port_open(self.web_port), self.startup_wait_s, what="the web process")
+            wait_until(self.listener_connected, self.startup_wait_s, what="the listener to connect")
+            wait_until(self._worker_ready, max(30.0, self.startup_wait_s), what="the Celery worker")
         except Exception:
             self.stop()
             raise
@@ -316,6 +319,11 @@ class Platform:
             if entry["client_id"] == self.listener_id:
                 return entry["state"]
         return None
+
+    def manage(self, *args: str, stdin: str | None = None) -> str:
+        """Run ``manage.py`` with ``args`` in the platform's environment (its database, Redis,
+        broker); its standard output. E.g. ``manage("shell", "-c", code)`` to emit trace events."""
+        return self._run([PYTHON, "manage.py", *args], stdin=stdin)
 
     def ws_url(self, path: str) -> str:
         return f"ws://127.0.0.1:{self.web_port}{path}?token={urllib.parse.quote(self.token)}"
