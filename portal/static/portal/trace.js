@@ -1,13 +1,14 @@
 // The trace page, live: every "vlp:trace" event of the page's link (live.js) that matches the
 // page's filters goes on top of the table. Built to keep up with hundreds of events a second:
-// events wait in a queue and go into the page once per animation frame, in one insert, and the
-// table keeps the newest MAX_ROWS rows. Event text goes in as text (textContent), never markup.
+// events wait in a queue and go into the page in one insert in an animation frame, at most every
+// FLUSH_EVERY_MS (each insert lays the table out again), and the table keeps the newest MAX_ROWS rows. Event text goes in as text (textContent), never markup.
 // Pause holds new events (and counts them) until Resume.
 (function () {
   "use strict";
   const root = document.getElementById("trace");
   if (!root || root.dataset.live !== "true") return;
   const MAX_ROWS = parseInt(root.dataset.maxRows, 10) || 500;
+  const FLUSH_EVERY_MS = 150; // a person reads no faster; the page stays responsive under a flood
   const level = root.dataset.level || "";
   const kind = root.dataset.kind || "";
   const body = document.getElementById("trace-rows");
@@ -20,7 +21,8 @@
   let held = []; // events that arrived while paused (the newest MAX_ROWS of them)
   let heldCount = 0;
   let paused = false;
-  let frame = 0;
+  let frame = 0; // the pending flush (a timer, then an animation frame), 0 when none
+  let lastFlush = 0;
   let noteFrame = 0;
   let received = 0;
   let rows = body.children.length; // rows in the table (live, first page and loaded older ones)
@@ -105,6 +107,7 @@
 
   function flush() {
     frame = 0;
+    lastFlush = performance.now();
     if (!queue.length) return;
     const batch = newest(queue);
     queue = [];
@@ -125,10 +128,21 @@
     }
     if (trimmed) pointOlderAt(oldestRow());
     root.dataset.received = String(received);
+    // What an insert costs the page (bench/portal_trace_bench.py reads it); layout comes after.
+    const took = performance.now() - lastFlush;
+    if (took > (parseFloat(root.dataset.longestFlushMs) || 0)) root.dataset.longestFlushMs = took.toFixed(1);
   }
 
   function schedule() {
-    if (!frame) frame = requestAnimationFrame(flush);
+    if (frame) return;
+    const wait = lastFlush + FLUSH_EVERY_MS - performance.now();
+    if (wait <= 0) {
+      frame = requestAnimationFrame(flush);
+      return;
+    }
+    frame = setTimeout(() => {
+      frame = requestAnimationFrame(flush);
+    }, wait);
   }
 
   function showHeld() {
