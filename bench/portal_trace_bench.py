@@ -59,6 +59,7 @@ print("EMITTED" + json.dumps({"ids": ids, "seconds": took}))
 PAGE_PROBE = """
 window.__flood = new Set();
 window.__longtasks = [];
+document.addEventListener("vlp:live", (e) => { window.__live = Boolean(e.detail && e.detail.connected); });
 document.addEventListener("vlp:trace", (e) => {
   if (e.detail && e.detail.kind === "KIND") window.__flood.add(e.detail.id);
 });
@@ -86,7 +87,7 @@ def long_tasks(page) -> list[float] | None:
     return page.evaluate("window.__longtasks && window.__longtasks.splice(0)")
 
 
-def run(rate: int, seconds: float, batch: int) -> dict:
+def run(rate: int, seconds: float, batch: int, on: str) -> dict:
     total = int(rate * seconds)
     platform = Platform([{"slug": SLUG, "nodes": 1, "eui_prefix": "70b3d57efe"}], startup_wait_s=90).start()
     try:
@@ -99,8 +100,8 @@ def run(rate: int, seconds: float, batch: int) -> dict:
             page.fill("input[name=password]", "it-operator")
             page.click("button[type=submit]")
             page.wait_for_url(f"{platform.origin}/")
-            page.goto(f"{platform.origin}/testbeds/{SLUG}/trace/")
-            page.wait_for_function("document.getElementById('trace-link').dataset.state === 'live'", timeout=30_000)
+            page.goto(f"{platform.origin}/testbeds/{SLUG}/{'trace/' if on == 'trace' else ''}")
+            page.wait_for_function("window.__live === true", timeout=30_000)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
             long_tasks(page)
@@ -133,18 +134,29 @@ def run(rate: int, seconds: float, batch: int) -> dict:
             page.wait_for_timeout(300)  # a frame or two for the last rows to go in
             after = main_thread_ms(cdp)
             received = set(page.evaluate("Array.from(window.__flood)"))
-            rows = page.evaluate("document.querySelectorAll('#trace-rows tr').length")
-            top = page.evaluate("Number(document.querySelector('#trace-rows tr').dataset.id)")
-            markup = page.evaluate("document.querySelectorAll('#trace-rows b').length")
             tasks = long_tasks(page)
-            flush_ms = page.evaluate("parseFloat(document.getElementById('trace').dataset.longestFlushMs || 0)")
-            max_rows = int(page.evaluate("document.getElementById('trace').dataset.maxRows"))
+            trace_page = on == "trace"
+            rows = page.evaluate("document.querySelectorAll('#trace-rows [role=row]').length") if trace_page else 0
+            top = (
+                page.evaluate("Number(document.querySelector('#trace-rows [role=row]').dataset.id)")
+                if trace_page
+                else 0
+            )
+            markup = page.evaluate("document.querySelectorAll('#trace-rows b').length") if trace_page else 0
+            flush_ms = (
+                page.evaluate("parseFloat(document.getElementById('trace').dataset.longestFlushMs || 0)")
+                if trace_page
+                else None
+            )
+            max_rows = int(page.evaluate("document.getElementById('trace').dataset.maxRows")) if trace_page else 0
             browser.close()
     finally:
         platform.stop()
     lost = sorted(set(emitted) - received)
     longest = max(tasks) if tasks else 0.0
+    shown_ok = on != "trace" or (rows <= max_rows and top == emitted[-1] and markup == 0)
     return {
+        "page": on,
         "rate_asked_per_s": rate,
         "events_per_emit": batch,
         "emitted": len(emitted),
@@ -164,7 +176,7 @@ def run(rate: int, seconds: float, batch: int) -> dict:
         "main_thread_ms_during_flood": {key: round(after[key] - before[key]) for key in after},
         "idle_long_tasks_over_50ms": None if idle is None else len(idle),
         "idle_longest_task_ms": None if not idle else round(max(idle), 1),
-        "ok": not lost and rows <= max_rows and top == emitted[-1] and markup == 0 and longest <= LONG_TASK_TARGET_MS,
+        "ok": not lost and shown_ok and longest <= LONG_TASK_TARGET_MS,
     }
 
 
@@ -175,9 +187,15 @@ def main() -> None:
     parser.add_argument(
         "--batch", type=int, default=10, help="events per emit_many (one INSERT, one push; default 10; 1: emit each)"
     )
+    parser.add_argument(
+        "--page",
+        choices=("trace", "overview"),
+        default="trace",
+        help="the page that watches (overview: the live link without the trace table, a baseline)",
+    )
     args = parser.parse_args()
     exit_unless_services()
-    print(json.dumps(run(args.rate, args.seconds, max(1, args.batch)), indent=2))
+    print(json.dumps(run(args.rate, args.seconds, max(1, args.batch), args.page), indent=2))
 
 
 if __name__ == "__main__":

@@ -98,13 +98,13 @@ def test_the_trace_page_shows_live_events_filtered_by_level_and_hostile_text_as_
         {"testbed": SLUG, "modulation": "pwm", "nodes": [eui], "frequency_hz": 100_001, "duty_cycle_pct": 50},
     )
     assert status == 400, body
-    row = page.locator("#trace-rows tr", has_text="Configuration rejected")
+    row = page.locator("#trace-rows [role=row]", has_text="Configuration rejected")
     expect(row).to_have_count(1, timeout=WAIT_MS)
-    expect(row.locator("td.message")).to_contain_text(hostile)
+    expect(row.locator(".message")).to_contain_text(hostile)
     expect(row.locator(".level")).to_have_text("warning")
     assert page.locator("#trace-rows img").count() == 0
     assert page.evaluate("window.__pwned === undefined")
-    assert page.locator("#trace-rows tr[data-level=info]").count() == 0  # the rename: not a warning
+    assert page.locator("#trace-rows [data-level=info]").count() == 0  # the rename: not a warning
 
     # Pause holds new events and counts them; Resume shows them.
     page.click("#trace-pause")
@@ -115,13 +115,13 @@ def test_the_trace_page_shows_live_events_filtered_by_level_and_hostile_text_as_
     )
     assert status == 400
     expect(page.locator("#trace-held")).to_contain_text("1 new event(s) held", timeout=WAIT_MS)
-    assert page.locator("#trace-rows tr", has_text="Configuration rejected").count() == 1
+    assert page.locator("#trace-rows [role=row]", has_text="Configuration rejected").count() == 1
     page.click("#trace-pause")
-    expect(page.locator("#trace-rows tr", has_text="Configuration rejected")).to_have_count(2, timeout=WAIT_MS)
+    expect(page.locator("#trace-rows [role=row]", has_text="Configuration rejected")).to_have_count(2, timeout=WAIT_MS)
 
     # Without the filter, the info event is there too (server-rendered), as text.
     page.goto(f"{platform.origin}/testbeds/{SLUG}/trace/")
-    expect(page.locator("#trace-rows tr[data-level=info]").first).to_be_visible(timeout=WAIT_MS)
+    expect(page.locator("#trace-rows [data-level=info]").first).to_be_visible(timeout=WAIT_MS)
     assert page.locator("#trace-rows img").count() == 0
 
 

@@ -19,7 +19,7 @@ def page(user, testbed, **params):
 
 
 def ids_in(html: str) -> list[int]:
-    return [int(part.split('"', 1)[0]) for part in html.split('<tr data-id="')[1:]]
+    return [int(part.split('"', 1)[0]) for part in html.split(' data-id="')[1:]]
 
 
 @pytest.mark.django_db
@@ -72,7 +72,7 @@ def test_load_older_pages_back_with_the_filters_and_htmx_gets_rows_only(users, t
         url, {"kind": "node.", "before": newest[PAGE_SIZE - 1].pk}, HTTP_HX_REQUEST="true"
     )
     text = fragment.content.decode()
-    assert "<html" not in text and '<tbody class="trace-page">' in text and 'id="trace-older"' in text
+    assert "<html" not in text and '<div class="trace-page" role="rowgroup">' in text and 'id="trace-older"' in text
     assert ids_in(text) == [row.pk for row in newest[PAGE_SIZE:]]
     assert "No older events match the filters" in text
     # Without JavaScript the same link is a whole page, of older events, not live.

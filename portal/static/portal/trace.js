@@ -12,11 +12,11 @@
   const level = root.dataset.level || "";
   const kind = root.dataset.kind || "";
   const body = document.getElementById("trace-rows");
-  const table = body.closest("table");
+  const table = body.closest(".trace-table");
   const linkState = document.getElementById("trace-link");
   const pauseButton = document.getElementById("trace-pause");
   const heldNote = document.getElementById("trace-held");
-  const shown = new Set(Array.from(body.querySelectorAll("tr[data-id]"), (row) => row.dataset.id));
+  const shown = new Set(Array.from(body.querySelectorAll("[data-id]"), (row) => row.dataset.id));
   let queue = []; // events waiting for the next frame, oldest first
   let held = []; // events that arrived while paused (the newest MAX_ROWS of them)
   let heldCount = 0;
@@ -52,11 +52,12 @@
   }
 
   function cell(row, child) {
-    const td = document.createElement("td");
-    if (typeof child === "string") td.textContent = child;
-    else td.append(child);
-    row.append(td);
-    return td;
+    const span = document.createElement("span");
+    span.setAttribute("role", "cell");
+    if (typeof child === "string") span.textContent = child;
+    else span.append(child);
+    row.append(span);
+    return span;
   }
 
   function element(tag, className, text) {
@@ -67,12 +68,13 @@
   }
 
   function rowFor(event) {
-    const row = document.createElement("tr");
+    const row = document.createElement("div");
     const levelName = String(event.level);
+    row.setAttribute("role", "row");
     row.dataset.id = String(event.id);
     row.dataset.level = levelName;
     row.dataset.kind = String(event.kind);
-    row.className = `row-${levelName}`;
+    row.className = `trace-row row-${levelName}`;
     const time = element("time", "", utc(event.time));
     time.setAttribute("datetime", String(event.time));
     cell(row, time);
@@ -84,7 +86,7 @@
   }
 
   function oldestRow() {
-    const pages = table.querySelectorAll("tbody.trace-page");
+    const pages = table.querySelectorAll(".trace-page");
     for (let index = pages.length - 1; index >= 0; index -= 1) {
       if (pages[index].lastElementChild) return pages[index].lastElementChild;
     }
@@ -182,7 +184,7 @@
   // Rows that "load older" brought: counted, and known, so the socket's backlog does not repeat them.
   document.body.addEventListener("htmx:afterSettle", () => {
     rows = 0;
-    table.querySelectorAll("tbody.trace-page > tr[data-id]").forEach((row) => {
+    table.querySelectorAll(".trace-page > [data-id]").forEach((row) => {
       shown.add(row.dataset.id);
       rows += 1;
     });
