@@ -101,3 +101,10 @@ def test_the_page_listens_live_and_says_how_many_rows_it_keeps(users, testbed):
     html = page(users["viewer"], testbed).content.decode()
     assert "portal/trace.js" in html and 'data-live="true"' in html and 'data-max-rows="500"' in html
     assert 'id="trace-pause"' in html and "newest 500 rows" in html
+
+
+@pytest.mark.django_db
+@pytest.mark.parametrize("name", ["trace", "mqtt", "overview"])
+def test_no_template_comment_leaks_into_a_page(users, testbed, name):
+    html = browser(users["operator"]).get(reverse(f"portal:{name}", kwargs={"slug": testbed.slug})).content.decode()
+    assert "{#" not in html and "#}" not in html and "{%" not in html
