@@ -28,3 +28,6 @@ UPLOAD_EXPOSURE_MIN_US = 0
 
 # Asking the robot whether it answers, for a page that waits for the answer (seconds).
 ROBOT_PROBE_TIMEOUT_S = 2.0
+# The status light on every page: a shorter question (seconds), its answer kept this long (seconds).
+ROBOT_CHECK_TIMEOUT_S = 0.8
+ROBOT_CHECK_TTL_S = 10.0

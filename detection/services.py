@@ -9,8 +9,11 @@ receivers there enqueue the tasks.
 from __future__ import annotations
 
 import math
+import time
+from dataclasses import dataclass
 
 from django.conf import settings
+from django.core.cache import cache
 from django.core.files.base import ContentFile
 from django.db import transaction
 from django.utils import timezone
@@ -51,12 +54,12 @@ def node_lights(testbed: Testbed) -> list[NodeLight]:
     return sorted(lights, key=lambda light: light.name)
 
 
-def robot_client(robot: Robot, timeout: float | None = None) -> RobotClient:
+def robot_client(robot: Robot, *, timeout_s: float | None = None) -> RobotClient:
     """A client for the robot, if its address is still an allowed one (the setting may have changed)."""
     problem = robot_url_problem(robot.base_url, settings.ROBOT_ALLOWED_ORIGINS)
     if problem:
         raise RobotError(f"the robot's address is not usable: {problem}")
-    return RobotClient(robot.base_url) if timeout is None else RobotClient(robot.base_url, timeout=timeout)
+    return RobotClient(robot.base_url) if timeout_s is None else RobotClient(robot.base_url, timeout=timeout_s)
 
 
 # --- the robot: its address, its camera, its motion
@@ -90,9 +93,9 @@ def robot_of(testbed: Testbed) -> Robot:
     return robot
 
 
-def probe_robot(robot: Robot) -> dict:
+def probe_robot(robot: Robot, *, timeout_s: float = limits.ROBOT_PROBE_TIMEOUT_S) -> dict:
     """Whether the robot answers: its camera settings, or a ``RobotError`` (a short timeout: a page waits)."""
-    return robot_client(robot, timeout=limits.ROBOT_PROBE_TIMEOUT_S).get_settings()
+    return robot_client(robot, timeout_s=timeout_s).get_settings()
 
 
 def camera_settings(robot: Robot) -> dict:
@@ -125,6 +128,44 @@ def drive_robot(
         data={"direction": direction, "speed": speed, "duration_ms": duration_ms},
     )
     return answer
+
+
+# The status indicator asks every page load whether the robot answers: a short question
+# (limits.ROBOT_CHECK_TIMEOUT_S), its answer kept a while (limits.ROBOT_CHECK_TTL_S), and
+# one asker at a time, so a dead robot costs one page at most and the others nothing.
+
+
+@dataclass(frozen=True)
+class RobotCheck:
+    """Whether the robot answered ``GET /camera/settings``; ``state``: answers, no answer or checking."""
+
+    state: str
+    detail: str = ""
+    checked_at: float | None = None  # epoch seconds
+
+
+def check_robot(robot: Robot) -> RobotCheck:
+    """Does the robot answer? Cached for ``limits.ROBOT_CHECK_TTL_S``; never waits longer than
+    ``limits.ROBOT_CHECK_TIMEOUT_S``, and not at all while another request is asking."""
+    key = f"robot-check:{robot.pk}:{robot.base_url}"
+    found = cache.get(key)
+    if found is not None:
+        return RobotCheck(**found)
+    if not cache.add(key + ":asking", 1, timeout=limits.ROBOT_CHECK_TIMEOUT_S + 1):
+        return RobotCheck("checking", "another request is asking the robot")
+    try:
+        probe_robot(robot, timeout_s=limits.ROBOT_CHECK_TIMEOUT_S)
+    except RobotError as exc:
+        result = RobotCheck("no answer", str(exc), time.time())
+    else:
+        result = RobotCheck("answers", "", time.time())
+    cache.set(
+        key,
+        {"state": result.state, "detail": result.detail, "checked_at": result.checked_at},
+        limits.ROBOT_CHECK_TTL_S,
+    )
+    cache.delete(key + ":asking")
+    return result
 
 
 def create_upload_capture(*, testbed: Testbed, user, data: bytes, filename: str, camera: dict, detector: str = ""):

@@ -5,7 +5,10 @@ from portal.views import members as members_views
 from portal.views import nodes as nodes_views
 from portal.views.detection import detection, detection_fragment
 from portal.views.home import home
+from portal.views.mqtt import mqtt
 from portal.views.overview import overview
+from portal.views.status import status_fragment, status_home_fragment
+from portal.views.trace import trace
 
 app_name = "portal"
 
@@ -30,9 +33,13 @@ testbed_pages = [
     path("members/add/", members_views.member_add, name="member-add"),
     path("members/<str:username>/role/", members_views.member_role, name="member-role"),
     path("members/<str:username>/remove/", members_views.member_remove, name="member-remove"),
+    path("mqtt/", mqtt, name="mqtt"),
+    path("trace/", trace, name="trace"),
+    path("status/", status_fragment, name="status"),
 ]
 
 urlpatterns = [
     path("", home, name="home"),
+    path("status/", status_home_fragment, name="status_home"),
     path("testbeds/<slug:slug>/", include(testbed_pages)),
 ]

@@ -45,6 +45,7 @@ from rest_framework.authtoken.models import Token
 from nodes import services
 from nodes.models import Node, Testbed
 spec = json.loads(input())
+# The password users are the browser tests' logins (LOGINS).
 user = get_user_model().objects.create_user("operator", password=spec["logins"]["operator"])
 viewer = get_user_model().objects.create_user("viewer", password=spec["logins"]["viewer"])
 token = Token.objects.create(user=user).key
@@ -184,8 +185,10 @@ class Platform:
         simulator: list[str] | None = None,
         worker: list[str] | None = None,
         web: list[str] | None = None,
+        startup_wait_s: float = STARTUP_TIMEOUT_S,
     ):
         self.testbeds_spec = testbeds
+        self.startup_wait_s = startup_wait_s  # for each process; a machine busy with other runs needs long
         self.extra_env = env or {}
         self.simulator_args = simulator or [
             "--airtime-scale",
@@ -264,9 +267,9 @@ class Platform:
             )
             # Generous: on a loaded machine (2 cores, other suites running) each process takes
             # many seconds to import Django; a healthy start still returns as soon as it is up.
-            wait_until(lambda: port_open(self.web_port), STARTUP_TIMEOUT_S, what="the web process")
-            wait_until(self.listener_connected, STARTUP_TIMEOUT_S, what="the listener to connect")
-            wait_until(self._worker_ready, STARTUP_TIMEOUT_S, what="the Celery worker")
+            wait_until(lambda: port_open(self.web_port), self.startup_wait_s, what="the web process")
+            wait_until(self.listener_connected, self.startup_wait_s, what="the listener to connect")
+            wait_until(self._worker_ready, self.startup_wait_s, what="the Celery worker")
         except Exception:
             self.stop()
             raise
@@ -325,6 +328,11 @@ class Platform:
             if entry["client_id"] == self.listener_id:
                 return entry["state"]
         return None
+
+    def manage(self, *args: str, stdin: str | None = None) -> str:
+        """Run ``manage.py`` with ``args`` in the platform's environment (its database, Redis,
+        broker); its standard output. E.g. ``manage("shell", "-c", code)`` to emit trace events."""
+        return self._run([PYTHON, "manage.py", *args], stdin=stdin)
 
     def ws_url(self, path: str) -> str:
         return f"ws://127.0.0.1:{self.web_port}{path}?token={urllib.parse.quote(self.token)}"
