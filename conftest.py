@@ -40,6 +40,15 @@ def _clear_cache():
 
 
 @pytest.fixture(autouse=True)
+def _fresh_warning_budget(monkeypatch):
+    # The listener's trace budget for warnings is per process and per testbed pk: a test
+    # must not find it spent by the tests before it (pks repeat once the database is reset).
+    from nodes import uplinks
+
+    monkeypatch.setattr(uplinks, "_budget", uplinks.WarningBudget())
+
+
+@pytest.fixture(autouse=True)
 def virtual_registry(monkeypatch):
     """What the virtual network server's adapter writes to its registry (a retained message per
     device, nodes.network_servers.virtual): a stand-in for the broker, which unit tests have not.

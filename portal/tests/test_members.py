@@ -159,6 +159,6 @@ def test_the_members_page_takes_a_fixed_number_of_queries(users, testbed, make_u
     for i in range(60):
         make_user(f"member{i:02}", role="viewer", testbed=testbed)
     client = browser(users["manager"])
-    with django_assert_max_num_queries(5):
+    with django_assert_max_num_queries(5 + 2):  # +2: the header's status lights (last uplink, robot)
         page = client.get(url("members", testbed)).content.decode()
     assert "63 members" in page

@@ -441,13 +441,14 @@ def test_the_pages_of_a_big_testbed_take_a_fixed_number_of_queries(
     users, testbed, big_testbed, django_assert_max_num_queries
 ):
     client = browser(users["manager"])
-    with django_assert_max_num_queries(8):
+    # Each page's own queries, +2 for the header's status lights (the nodes' last uplink, the robot).
+    with django_assert_max_num_queries(8 + 2):
         page = client.get(url("nodes", testbed)).content.decode()
     assert len(listed(page)) == 100 and "PWM 100 Hz, 50 %" in page
-    with django_assert_max_num_queries(8):
+    with django_assert_max_num_queries(8 + 2):
         page = client.get(url("node", testbed, dev_eui=big_testbed[5].dev_eui)).content.decode()
     assert "10 configurations of this node" in page
-    with django_assert_max_num_queries(9):
+    with django_assert_max_num_queries(9 + 2):
         page = client.get(url("overview", testbed)).content.decode()
     assert page.count('<a class="node ') == 1000
     with django_assert_max_num_queries(6):
@@ -509,7 +510,9 @@ def test_a_retired_node_is_not_edited(users, testbed, nodes, ns):
 @pytest.mark.parametrize("who", ["viewer", "operator"])
 def test_only_managers_edit_nodes(users, testbed, nodes, who):
     page = browser(users[who]).get(url("node", testbed, dev_eui=nodes[0].dev_eui)).content.decode()
-    assert f'<fieldset class="plain" disabled title="Only managers of Lab A can do this; you are a {who}.">' in page
+    article = "an" if who == "operator" else "a"
+    reason = f"Only managers of Lab A can do this; you are {article} {who}."
+    assert f'<fieldset class="plain" disabled title="{reason}">' in page
     answer = browser(users[who]).post(url("node-edit", testbed, dev_eui=nodes[0].dev_eui), {"edit-name": "x"})
     assert answer.status_code == 403 and Node.objects.get(pk=nodes[0].pk).name == "node-1"
 

@@ -177,7 +177,7 @@ def test_the_overview_of_a_thousand_nodes_takes_a_fixed_number_of_queries(
         step={"frequency_hz": 10},
     )
     client = browser(users["viewer"])
-    with django_assert_max_num_queries(9):
+    with django_assert_max_num_queries(9 + 2):  # +2: the header's status lights (last uplink, robot)
         page = client.get(overview_url(testbed)).content.decode()
     assert page.count('<a class="node ') == 1000
     assert page.count("pending pending-queued") == 200

@@ -10,6 +10,7 @@ import pytest
 from django.test import Client
 from django.urls import reverse
 
+from detection import limits as detection_limits
 from detection import services as detection_services
 from detection.models import Robot
 from nodes.network_servers import NotConfigured
@@ -189,7 +190,7 @@ def test_a_hung_robot_costs_one_page_under_a_second_and_the_next_ones_nothing(us
     html = overview(users["viewer"], testbed)
     first = time.monotonic() - start
     assert light(html, "robot") == "no answer" and "no answer from the robot" in html
-    assert first < detection_services.ROBOT_CHECK_TIMEOUT_S + 0.5
+    assert first < detection_limits.ROBOT_CHECK_TIMEOUT_S + 0.5
     start = time.monotonic()
     assert light(overview(users["viewer"], testbed), "robot") == "no answer"
     assert time.monotonic() - start < 0.3  # the kept answer, not a second wait

@@ -124,7 +124,8 @@ def _epoch(value: float | None) -> dt.datetime | None:
 def lights(user, place: Place | None) -> list[Light]:
     """The indicators ``user`` may see: the broker's for members of any testbed and staff;
     on a testbed's page also its network server and robot."""
-    if not broker_status.visible_to(user):
+    # On a testbed's page the user is a member (or staff) already: no need to ask again.
+    if place is None and not broker_status.visible_to(user):
         return []
     broker, state = broker_light(user)
     if place is None:
