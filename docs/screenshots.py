@@ -34,6 +34,7 @@ CHROMIUM = "/usr/bin/chromium"
 DESKTOP = {"width": 1280, "height": 860}
 PHONE = {"width": 375, "height": 740}
 START_TIMEOUT_S = 90
+APPLY_TIMEOUT_S = 90  # for the demo configuration to be through before the pictures
 SETTLE_MS = 1500  # lets live pages receive their first pushes before the picture
 
 
@@ -100,9 +101,24 @@ def light_the_demo(base: str, username: str, password: str) -> None:
         {"Content-Type": "application/json", "Authorization": f"Token {token}"},
     )
     try:
-        urllib.request.urlopen(request, timeout=10).close()
+        with urllib.request.urlopen(request, timeout=10) as answer:
+            created = json.load(answer)
     except urllib.error.HTTPError as error:  # the pictures are still worth taking; say why this one failed
         print(f"configuration refused ({error.code}): {error.read()[:300]!r}", file=sys.stderr)
+        return
+    # The gateway's duty cycle paces the downlinks (tens of seconds at EU868 DR0): wait for
+    # every row to be through, so the pages show lit nodes rather than a queue.
+    deadline = time.monotonic() + APPLY_TIMEOUT_S
+    while time.monotonic() < deadline:
+        request = urllib.request.Request(
+            f"{base}/api/v1/configurations/{created['id']}/", headers={"Authorization": f"Token {token}"}
+        )
+        with urllib.request.urlopen(request, timeout=10) as answer:
+            rows = json.load(answer)["node_configurations"]
+        if all(row["state"] in ("applied", "failed") for row in rows):
+            return
+        time.sleep(1)
+    print(f"the demo configuration was not through within {APPLY_TIMEOUT_S} s", file=sys.stderr)
 
 
 def shoot(base: str, username: str, password: str, pages: list[tuple[str, str]], out: Path) -> list[str]:
@@ -124,7 +140,13 @@ def shoot(base: str, username: str, password: str, pages: list[tuple[str, str]],
                 page.wait_for_load_state("load")
                 page.wait_for_timeout(SETTLE_MS)
                 target = out / f"{name}{suffix}.png"
+                # A viewport as tall as the page: rows below the fold (content-visibility: auto)
+                # are drawn only inside the viewport.
+                height = page.evaluate("document.documentElement.scrollHeight")
+                page.set_viewport_size({"width": viewport["width"], "height": max(viewport["height"], height)})
+                page.wait_for_timeout(200)
                 page.screenshot(path=str(target), full_page=True)
+                page.set_viewport_size(viewport)
                 written.append(str(target.relative_to(ROOT)))
             context.close()
         browser.close()

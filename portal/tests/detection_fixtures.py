@@ -2,47 +2,16 @@
 
 import pytest
 
-from configs.choices import State
-from configs.services import create_configuration
 from detection.models import Robot
-from nodes.models import Node
-from simulator.robot.scene import default_scene
+from detection.tests import fixtures as capture_fixtures
 from simulator.robot.server import start_robot_server
-from vlp_site import celery_app
 
 __all__ = ["eager_celery", "media", "scene_testbed", "robot_server", "robot"]
 
-
-@pytest.fixture
-def eager_celery():
-    # The capture task runs in-process once the request's writes commit, as a worker would run it.
-    previous = celery_app.conf.task_always_eager
-    celery_app.conf.task_always_eager = True
-    yield
-    celery_app.conf.task_always_eager = previous
-
-
-@pytest.fixture
-def media(settings, tmp_path):
-    settings.MEDIA_ROOT = tmp_path / "media"
-
-
-@pytest.fixture
-def scene_testbed(testbed, users):
-    """The virtual robot's scene as inventory: same names, positions and applied lights."""
-    scene = default_scene()
-    for i, light in enumerate(scene.nodes):
-        node = Node.objects.create(testbed=testbed, name=light.name, dev_eui=f"{i + 1:016x}", x=light.x, y=light.y)
-        configuration = create_configuration(
-            testbed=testbed,
-            user=users["operator"],
-            modulation="pwm",
-            nodes=[node],
-            frequency_hz=int(light.frequency_hz),
-            duty_cycle_pct=round(light.duty_cycle * 100),
-        )
-        configuration.node_configurations.update(state=State.APPLIED)
-    return scene
+# The capture tests' own fixtures, passed on to the page's tests.
+eager_celery = capture_fixtures.eager_celery
+media = capture_fixtures.media
+scene_testbed = capture_fixtures.scene_testbed
 
 
 @pytest.fixture
