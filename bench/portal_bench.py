@@ -193,6 +193,11 @@ def main() -> None:
         call_command("migrate", "--noinput", verbosity=0)
         seeded = time.perf_counter()
         testbed, manager, nodes = seed(args.nodes, args.configurations)
+        if connection.vendor == "postgresql":
+            # Statistics, as autovacuum keeps them on a live database: without them the
+            # planner knows nothing of the freshly bulk-inserted history.
+            with connection.cursor() as cursor:
+                cursor.execute("ANALYZE")
         seeded = time.perf_counter() - seeded
         client = Client(HTTP_HOST="localhost")  # a host of the default ALLOWED_HOSTS
         client.force_login(manager)

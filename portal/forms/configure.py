@@ -10,6 +10,8 @@ numbers in step with drag and drop and the keyboard.
 from __future__ import annotations
 
 from django import forms
+from django.utils.html import format_html_join
+from django.utils.safestring import mark_safe
 
 from configs.choices import PARAMETERS, Modulation, Parameter
 from nodes.models import Node
@@ -18,6 +20,9 @@ from nodes.models import Node
 MODULATIONS = [(Modulation.PWM.value, "PWM"), (Modulation.SIN.value, "Sine")]
 STEP_PREFIX = "step_"
 POSITION_PREFIX = "position_"
+
+
+DISABLED_BADGE = mark_safe('<span class="state state-bad">disabled</span>')
 
 
 class ConfigurationForm(forms.Form):
@@ -49,17 +54,51 @@ class ConfigurationForm(forms.Form):
 
     def node_entries(self) -> list[dict]:
         """The testbed's nodes in the order the person set (by their position numbers), each with
-        its checkbox state and position field."""
+        its checkbox state and the position it shows."""
         chosen = set(self.data.getlist("nodes")) if self.is_bound else set()
         entries = []
         for index, node in enumerate(self.testbed_nodes):
-            position = self[POSITION_PREFIX + str(node.pk)]
-            entries.append({"node": node, "checked": str(node.pk) in chosen, "position": position, "key": (index,)})
+            name = POSITION_PREFIX + str(node.pk)
+            # The raw value as typed (kept after a refusal), or the node's place in the list.
+            value = self.data.get(name, "") if self.is_bound else index + 1
+            entries.append(
+                {"node": node, "checked": str(node.pk) in chosen, "name": name, "value": value, "key": (index,)}
+            )
         if self.is_bound:
             for entry in entries:
-                value = _integer(entry["position"].value())
-                entry["key"] = (value if value is not None else len(entries) + 1, *entry["key"])
+                typed = _integer(entry["value"])
+                entry["key"] = (typed if typed is not None else len(entries) + 1, *entry["key"])
         return sorted(entries, key=lambda entry: entry["key"])
+
+    def node_order_html(self) -> str:
+        """The node list's items. Built with ``format_html_join`` rather than a template loop:
+        a testbed of 1 000 nodes took the template engine about 0.5 s."""
+        return format_html_join(
+            "\n",
+            '<li class="node-entry" data-node="{pk}" data-name="{name}">'
+            '<button type="button" class="handle" hidden aria-label="Move {name} (arrow keys)" '
+            'aria-describedby="order-help">↕</button>'
+            '<label class="node-choice"><input type="checkbox" name="nodes" value="{pk}"{checked} '
+            'aria-describedby="errors-nodes"> <span class="node-name">{name}</span> <code>{dev_eui}</code></label>'
+            "{disabled}"
+            '<span class="muted now">now: {now}</span>'
+            '<label class="position" for="id_{field}">Position '
+            '<input type="number" step="1" inputmode="numeric" class="position-input" name="{field}" '
+            'id="id_{field}" value="{value}"></label></li>',
+            (
+                {
+                    "pk": entry["node"].pk,
+                    "name": entry["node"].name,
+                    "dev_eui": entry["node"].dev_eui,
+                    "checked": mark_safe(" checked") if entry["checked"] else "",
+                    "disabled": "" if entry["node"].enabled else DISABLED_BADGE,
+                    "now": getattr(entry["node"], "intended_light", "") or "no light yet",
+                    "field": entry["name"],
+                    "value": entry["value"],
+                }
+                for entry in self.node_entries()
+            ),
+        )
 
     def step_fields(self) -> list[forms.BoundField]:
         return [self[STEP_PREFIX + parameter.value] for parameter in Parameter]

@@ -109,10 +109,12 @@ def _page(request, place, form, *, service_errors=None, status=200, refused=""):
     if form.is_bound and form.is_valid() and not refused:
         plan = services.plan_configuration(testbed=place.testbed, **form.plan_kwargs())
         service_errors = service_errors or plan.errors
-    intended = services.intended_lights(place.testbed)
-    for node in form.testbed_nodes:  # what each node shows, or is about to
-        row = intended.get(node.pk)
-        node.intended_light = row.describe_light() if row is not None else ""
+    # What each node shows, or is about to: two queries, tuples rather than model instances.
+    lights = services.lights_of(place.testbed.nodes.filter(retired_at__isnull=True))
+    for node in form.testbed_nodes:
+        light = lights.get(node.pk)
+        intended = light and (light.pending or light.current)
+        node.intended_light = intended.describe_light() if intended else ""
     context = {
         "place": place,
         "form": form,
