@@ -130,8 +130,16 @@ class TestbedSocket(AsyncJsonWebsocketConsumer):
         await super().close(code=code, reason=reason)
 
     async def send_json(self, content, close=False):
-        if not self.closing:
+        if self.closing:
+            return
+        try:
             await super().send_json(content, close=close)
+        except (OSError, RuntimeError) as exc:
+            # The browser left (a page change closes its socket) while an event for it was
+            # already on its way: the server refuses the send (uvicorn: RuntimeError, ASGI's
+            # newer servers: an OSError). Nothing is lost but that frame; the socket is done.
+            self.closing = True
+            logger.debug("socket %s closed before a send: %s", self.channel_name, exc)
 
     async def disconnect(self, code):
         if self.access_group_name:

@@ -182,3 +182,21 @@ async def test_a_frame_that_is_not_json_is_answered_and_the_socket_stays(frame):
     await communicator.send_json_to({"type": "ping"})
     assert await communicator.receive_json_from() == {"type": "pong"}
     await communicator.disconnect()
+
+
+async def test_an_event_for_a_browser_that_has_just_left_is_dropped_without_an_error():
+    # The server refuses a send once the client is gone (uvicorn raises RuntimeError): the socket
+    # takes it as closed instead of failing the consumer with a traceback in the server's log.
+    from nodes.sockets.trace import TraceConsumer
+
+    consumer = TraceConsumer()
+    consumer.closing = False
+    consumer.channel_name = "test.channel"
+
+    async def refused(message):
+        raise RuntimeError("Unexpected ASGI message 'websocket.send', after sending 'websocket.close'")
+
+    consumer.base_send = refused
+    await consumer.send_json({"type": "event", "event": {}})
+    assert consumer.closing is True
+    await consumer.send_json({"type": "event", "event": {}})  # and nothing more is tried
