@@ -130,21 +130,15 @@ def seed(node_count: int, configuration_count: int):
 
 
 def page_urls(testbed, node) -> dict[str, str]:
-    from django.urls import NoReverseMatch, reverse
+    from django.urls import reverse
 
-    from portal.navigation import PAGES
+    from portal import navigation
 
-    urls = {"home": reverse("portal:home")}
-    for name, _ in PAGES:
-        try:
-            urls[name] = reverse(f"portal:{name}", kwargs={"slug": testbed.slug})
-        except NoReverseMatch:
-            continue
-    try:
-        urls["node"] = reverse("portal:node", kwargs={"slug": testbed.slug, "dev_eui": node.dev_eui})
-    except NoReverseMatch:
-        pass
-    return urls
+    return {
+        "home": reverse("portal:home"),
+        **navigation.page_urls(testbed.slug),
+        "node": reverse("portal:node", kwargs={"slug": testbed.slug, "dev_eui": node.dev_eui}),
+    }
 
 
 def measure(client, url: str, requests: int) -> dict:

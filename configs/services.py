@@ -418,39 +418,19 @@ def _trace_rejection(testbed: Testbed, user, request: Mapping, exc: PlanningErro
     )
 
 
-def _create_configuration(
-    *,
-    testbed: Testbed,
-    user,
-    modulation: str,
-    nodes: Sequence[Node],
-    frequency_hz: int | None = None,
-    duty_cycle_pct: int | None = None,
-    amplitude_pct: int | None = None,
-    phase_deg: int | None = None,
-    step: Mapping[str, int] | None = None,
-    allow_duplicates: bool = False,
-    note: str = "",
-) -> Configuration:
-    """Validate and save a configuration with one ``NodeConfiguration`` per node, in order.
+def _create_configuration(*, testbed: Testbed, user, note: str = "", **request) -> Configuration:
+    """Validate and save a configuration with one ``NodeConfiguration`` per node, in order
+    (``request``: the fields of ``plan_configuration``).
 
     Raises ``PlanningError`` and saves nothing when any node cannot be configured.
     """
+    modulation, nodes = request["modulation"], request["nodes"]
+    allow_duplicates = request.get("allow_duplicates", False)
     with transaction.atomic():
         # Serialise planning per testbed so two requests cannot both take a fingerprint
         # or a slot: the plan is made, and saved, under the testbed's lock.
         pacing.lock_schedule(testbed)
-        plan = plan_configuration(
-            testbed=testbed,
-            modulation=modulation,
-            nodes=nodes,
-            frequency_hz=frequency_hz,
-            duty_cycle_pct=duty_cycle_pct,
-            amplitude_pct=amplitude_pct,
-            phase_deg=phase_deg,
-            step=step,
-            allow_duplicates=allow_duplicates,
-        )
+        plan = plan_configuration(testbed=testbed, **request)
         plan.raise_if_invalid()
         planned = plan.lights
         slots = plan.slots

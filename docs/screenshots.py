@@ -66,16 +66,12 @@ def page_paths(env: dict) -> list[tuple[str, str]]:
     """(name, path) of every built page of the demo testbed, asked of the URL configuration itself."""
     script = (
         "import json\n"
-        "from django.urls import NoReverseMatch, reverse\n"
+        "from django.urls import reverse\n"
         "from nodes.models import Node\n"
-        "from portal.navigation import PAGES\n"
-        "pages = [('home', reverse('portal:home'))]\n"
-        "for name, _ in PAGES:\n"
-        "    try: pages.append((name, reverse(f'portal:{name}', kwargs={'slug': 'demo'})))\n"
-        "    except NoReverseMatch: pass\n"
+        "from portal.navigation import page_urls\n"
         "node = Node.objects.filter(testbed__slug='demo').order_by('name').first()\n"
-        "try: pages.append(('node', reverse('portal:node', kwargs={'slug': 'demo', 'dev_eui': node.dev_eui})))\n"
-        "except NoReverseMatch: pass\n"
+        "pages = [('home', reverse('portal:home')), *page_urls('demo').items(),\n"
+        "         ('node', reverse('portal:node', kwargs={'slug': 'demo', 'dev_eui': node.dev_eui}))]\n"
         "print('PAGES' + json.dumps(pages))\n"
     )
     return json.loads(manage(env, "shell", "-c", script).split("PAGES", 1)[1])

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from django.urls import NoReverseMatch, reverse
-
-from portal.navigation import PAGES
+from portal.navigation import PAGES, page_urls
 
 
 def navigation(request):
@@ -12,11 +10,8 @@ def navigation(request):
     slug = match.kwargs.get("slug") if match and match.namespace == "portal" else None
     if not slug:
         return {"portal_pages": []}
-    pages = []
-    for name, label in PAGES:
-        try:
-            url = reverse(f"portal:{name}", kwargs={"slug": slug})
-        except NoReverseMatch:  # a page this build of the portal does not have
-            continue
-        pages.append({"name": name, "label": label, "url": url, "current": match.url_name == name})
+    urls = page_urls(slug)
+    pages = [
+        {"name": name, "label": label, "url": urls[name], "current": match.url_name == name} for name, label in PAGES
+    ]
     return {"portal_pages": pages, "portal_slug": slug}

@@ -2,20 +2,13 @@
 
 import pytest
 from django.test import Client
-from django.urls import NoReverseMatch, reverse
+from django.urls import reverse
 
 from portal.navigation import PAGES
 
 
 def built_pages():
-    names = []
-    for name, _ in PAGES:
-        try:
-            reverse(f"portal:{name}", kwargs={"slug": "x"})
-        except NoReverseMatch:
-            continue
-        names.append(name)
-    return names
+    return [name for name, _ in PAGES]
 
 
 def browser_for(user) -> Client:
