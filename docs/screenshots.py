@@ -143,7 +143,7 @@ def shoot(base: str, username: str, password: str, pages: list[tuple[str, str]],
                 page.wait_for_timeout(200)
                 page.screenshot(path=str(target), full_page=True)
                 page.set_viewport_size(viewport)
-                written.append(str(target.relative_to(ROOT)))
+                written.append(str(target.relative_to(ROOT) if target.is_relative_to(ROOT) else target))
             context.close()
         browser.close()
     return written
